@@ -1,0 +1,32 @@
+# expcap: the two commands a user needs are `make demo` and `make test`.
+BUILD   ?= build
+JOBS    ?= $(shell nproc)
+WERROR  ?= OFF
+CMAKE_FLAGS ?=
+
+.PHONY: all deps configure build demo test bench clean
+
+all: build
+
+deps:
+	@bash scripts/install-deps.sh
+
+configure: deps
+	@cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DEXPCAP_WERROR=$(WERROR) $(CMAKE_FLAGS) > $(BUILD).configure.log 2>&1 || (cat $(BUILD).configure.log; exit 1)
+
+build: configure
+	@cmake --build $(BUILD) -j$(JOBS)
+
+# Generates sample videos with known ground truth and runs the main job on them; results in out/demo/.
+demo: build
+	@bash scripts/demo.sh $(BUILD)/cli/expcap out/demo
+
+test: build
+	@ctest --test-dir $(BUILD) -j$(JOBS) --output-on-failure
+
+# Speed against baselines in the same run; see bench/README.md.
+bench: build
+	@bash bench/run.sh $(BUILD)
+
+clean:
+	rm -rf $(BUILD) $(BUILD).configure.log

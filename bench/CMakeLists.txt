@@ -1,0 +1,1 @@
+# Google Benchmark programs and whole-run scripts; see bench/README.md.

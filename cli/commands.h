@@ -1,0 +1,16 @@
+// Registration of the expcap subcommands. Each Register* adds one subcommand to the app and sets
+// its callback; the callback throws expcap::Error on failure, which main() prints as one line.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace expcap::cli {
+
+struct GlobalFlags {
+  bool quiet = false;  // no progress output on stderr
+};
+
+void RegisterProbe(CLI::App& app, const GlobalFlags& flags);
+void RegisterSynth(CLI::App& app, const GlobalFlags& flags);
+
+}  // namespace expcap::cli
