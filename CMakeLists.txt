@@ -50,12 +50,13 @@ set(EXPCAP_DLIB_MODEL "/usr/share/dlib/shape_predictor_68_face_landmarks.dat" CA
     "dlib's 68-point shape predictor (Debian package libdlib-data)")
 
 # Layers, bottom to top; a lower one never includes a higher one:
-#   base -> landmarks, capture -> samples, tracking -> normalize -> averaging -> caricature -> cli
+#   base -> landmarks, capture, viz -> samples, tracking -> normalize -> averaging -> library
+#   -> caricature -> cli
 add_subdirectory(base)
 add_subdirectory(landmarks)
 add_subdirectory(capture)
 add_subdirectory(samples)
-foreach(dir tracking normalize averaging caricature)
+foreach(dir viz tracking normalize averaging library caricature)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
     add_subdirectory(${dir})
   endif()

@@ -8,7 +8,7 @@ target_include_directories(expcap_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(expcap_test_support PUBLIC GTest::gtest)
 include(GoogleTest)
 
-foreach(dir landmarks capture samples cli tracking normalize averaging caricature)
+foreach(dir base landmarks capture viz samples tracking normalize averaging library caricature cli)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
     add_subdirectory(${dir})
   endif()
