@@ -1,1 +1,18 @@
 # Google Benchmark programs and whole-run scripts; see bench/README.md.
+
+# Decode-only throughput (capture): the baseline for the tracking benchmarks.
+add_executable(decode_bench decode_bench.cc)
+target_link_libraries(decode_bench PRIVATE expcap::capture benchmark::benchmark)
+expcap_set_warnings(decode_bench)
+
+# dlib per frame on the real clips (detect+predict, predict-only, the DlibTrackVideo baseline,
+# colour segmentation) and on the synthetic faces: a plain timed loop printing ms/frame.
+add_executable(dlib_bench dlib_bench.cc)
+target_link_libraries(dlib_bench PRIVATE expcap::tracking expcap::capture expcap::samples)
+expcap_set_warnings(dlib_bench)
+
+# Block-matching tracker per frame vs OpenCV pyramidal LK and dlib on the same in-memory frames.
+add_executable(track_bench track_bench.cc)
+target_link_libraries(track_bench PRIVATE expcap::tracking expcap::capture expcap::samples
+  benchmark::benchmark)
+expcap_set_warnings(track_bench)

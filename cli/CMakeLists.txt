@@ -4,9 +4,21 @@ add_executable(expcap
   main.cc
   progress_bar.cc
   probe_command.cc
+  compare_command.cc
   synth_command.cc
+  library_command.cc
+  retarget_command.cc
+  normalize_command.cc
+  segment_command.cc
+  plot_command.cc
+  landmarks_command.cc
+  track_command.cc
 )
 target_link_libraries(expcap PRIVATE expcap::base expcap::landmarks expcap::capture expcap::samples
   CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(expcap PRIVATE expcap::library)
+target_link_libraries(expcap PRIVATE expcap::viz)
+target_link_libraries(expcap PRIVATE expcap::tracking)
+target_link_libraries(expcap PRIVATE expcap::normalize expcap::averaging)
 target_compile_definitions(expcap PRIVATE EXPCAP_VERSION="${PROJECT_VERSION}")
 expcap_set_warnings(expcap)

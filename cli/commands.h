@@ -11,6 +11,14 @@ struct GlobalFlags {
 };
 
 void RegisterProbe(CLI::App& app, const GlobalFlags& flags);
+void RegisterCompare(CLI::App& app, const GlobalFlags& flags);
 void RegisterSynth(CLI::App& app, const GlobalFlags& flags);
+void RegisterLibrary(CLI::App& app, const GlobalFlags& flags);
+void RegisterRetarget(CLI::App& app, const GlobalFlags& flags);
+void RegisterNormalize(CLI::App& app, const GlobalFlags& flags);
+void RegisterSegment(CLI::App& app, const GlobalFlags& flags);
+void RegisterPlot(CLI::App& app, const GlobalFlags& flags);
+void RegisterLandmarks(CLI::App& app, const GlobalFlags& flags);
+void RegisterTrack(CLI::App& app, const GlobalFlags& flags);
 
 }  // namespace expcap::cli

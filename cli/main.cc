@@ -18,7 +18,15 @@ int main(int argc, char** argv) {
   app.fallthrough();
 
   expcap::cli::RegisterProbe(app, flags);
+  expcap::cli::RegisterCompare(app, flags);
   expcap::cli::RegisterSynth(app, flags);
+  expcap::cli::RegisterLibrary(app, flags);
+  expcap::cli::RegisterRetarget(app, flags);
+  expcap::cli::RegisterNormalize(app, flags);
+  expcap::cli::RegisterSegment(app, flags);
+  expcap::cli::RegisterPlot(app, flags);
+  expcap::cli::RegisterLandmarks(app, flags);
+  expcap::cli::RegisterTrack(app, flags);
 
   try {
     app.parse(argc, argv);

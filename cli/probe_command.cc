@@ -1,4 +1,101 @@
+// expcap probe VIDEO [--json] [--count]: what the capture library sees in a video file or an image
+// folder (the same view every other subcommand gets), optionally decoding every frame.
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
 #include "commands.h"
+#include "expcap/base/error.h"
+#include "expcap/capture/image_folder_source.h"
+#include "expcap/capture/video_reader.h"
+#include "progress_bar.h"
+
 namespace expcap::cli {
-void RegisterProbe(CLI::App&, const GlobalFlags&) {}
+namespace {
+
+struct ProbeArgs {
+  std::string path;
+  bool json = false;
+  bool count = false;
+};
+
+// Up to 4 decimals without trailing zeros: 53.48 rather than 53.480000000000004.
+std::string FormatDecimal(double value) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.4f", value);
+  std::string text = buffer;
+  while (text.size() > 1 && text.back() == '0') text.pop_back();
+  if (!text.empty() && text.back() == '.') text.pop_back();
+  return text == "-0" ? "0" : text;
+}
+
+void RunProbe(const ProbeArgs& args, const GlobalFlags& flags) {
+  auto source = capture::OpenFrameSource(args.path);
+  const capture::SourceInfo& info = source->info();
+  nlohmann::ordered_json out;
+  out["path"] = info.path;
+  out["width"] = info.width;
+  out["height"] = info.height;
+  out["fps"] = info.fps;
+  out["duration"] = info.duration_s;
+  out["frame_count"] = info.frame_count;
+  out["codec"] = info.codec;
+  out["pixel_format"] = info.pixel_format;
+  out["rotation"] = info.rotation_deg;
+  out["bit_rate"] = info.bit_rate;
+
+  if (args.count) {
+    ProgressBar bar("probe", flags.quiet);
+    const ProgressFn progress = bar.AsCallback();
+    capture::Frame frame;
+    int64_t decoded = 0;
+    double first_s = 0.0, last_s = 0.0;
+    while (source->Read(&frame)) {
+      if (decoded == 0) first_s = frame.timestamp_s;
+      last_s = frame.timestamp_s;
+      ++decoded;
+      ReportProgress(progress, decoded, info.frame_count);
+    }
+    bar.Finish();
+    const auto* reader = dynamic_cast<const capture::VideoReader*>(source.get());
+    out["decoded_frames"] = decoded;
+    out["corrupt_packets"] = reader != nullptr ? reader->corrupt_packets() : 0;
+    out["first_timestamp"] = first_s;
+    out["last_timestamp"] = last_s;
+  }
+
+  if (args.json) {
+    std::cout << out.dump(2) << "\n";
+    return;
+  }
+  for (const auto& [key, value] : out.items()) {
+    std::string text = value.is_string()         ? value.get<std::string>()
+                       : value.is_number_float() ? FormatDecimal(value.get<double>())
+                                                 : value.dump();
+    if (key == "duration" || key == "first_timestamp" || key == "last_timestamp") text += " s";
+    if (key == "rotation") text += " deg";
+    if (key == "bit_rate") text += " bit/s";
+    if (key == "frame_count" && info.frame_count < 0) text = "unknown (container does not say)";
+    std::printf("%-16s %s\n", (key + ":").c_str(), text.c_str());
+  }
+}
+
+}  // namespace
+
+void RegisterProbe(CLI::App& app, const GlobalFlags& flags) {
+  auto args = std::make_shared<ProbeArgs>();
+  CLI::App* cmd =
+      app.add_subcommand("probe", "Show what expcap reads from a video file or an image folder");
+  cmd->add_option("VIDEO", args->path, "Video file (anything FFmpeg demuxes) or image folder")
+      ->required();
+  cmd->add_flag("--json", args->json, "Print JSON instead of text");
+  cmd->add_flag("--count", args->count,
+                "Decode every frame; also report decoded_frames, corrupt_packets and the first and "
+                "last timestamps");
+  cmd->callback([args, &flags] { RunProbe(*args, flags); });
+}
+
 }  // namespace expcap::cli

@@ -29,6 +29,8 @@ endfunction()
 
 # expcap_add_test(MODULE NAME SRCS ... LINK ... [LABELS ...])
 #   One gtest binary per source group; each test case registered with ctest as <MODULE>/<Suite.Case>.
+#   The shared-data folder and the expcap program's path are compiled into expcap_test_support
+#   (environment variables EXPCAP_SHARED_DATA and EXPCAP_BIN override them).
 function(expcap_add_test MODULE NAME)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SRCS;LINK" ${ARGN})
   set(target ${MODULE}_${NAME})
@@ -39,6 +41,5 @@ function(expcap_add_test MODULE NAME)
     set(ARG_TIMEOUT 600)
   endif()
   gtest_discover_tests(${target} TEST_PREFIX "${MODULE}/" DISCOVERY_TIMEOUT 60
-                       PROPERTIES TIMEOUT ${ARG_TIMEOUT}
-                       ENVIRONMENT "EXPCAP_SHARED_DATA=${EXPCAP_SHARED_DATA};EXPCAP_BIN=$<TARGET_FILE:expcap>")
+                       PROPERTIES TIMEOUT ${ARG_TIMEOUT})
 endfunction()

@@ -6,6 +6,9 @@ set(EXPCAP_SHARED_DATA "${_shared}" CACHE PATH "Real data for optional tests (sh
 add_library(expcap_test_support STATIC support/test_support.cc)
 target_include_directories(expcap_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(expcap_test_support PUBLIC GTest::gtest)
+target_compile_definitions(expcap_test_support PRIVATE
+  EXPCAP_SHARED_DATA_DEFAULT="${EXPCAP_SHARED_DATA}"
+  EXPCAP_BIN_DEFAULT="${CMAKE_BINARY_DIR}/cli/expcap")
 include(GoogleTest)
 
 foreach(dir base landmarks capture viz samples tracking normalize averaging library caricature cli)

@@ -1,1 +1,380 @@
-// placeholder: being written
+// Decoding follows FFmpeg's doc/examples/demux_decode.c: demux packets of the best video stream,
+// send them to the decoder, receive frames until EAGAIN, and at end of input send a null packet and
+// receive until AVERROR_EOF so the frames still buffered in the decoder (B-frame reordering, frame
+// threads) are not lost.
+#include "expcap/capture/video_reader.h"
+
+extern "C" {
+#include <libavutil/display.h>
+#include <libavutil/imgutils.h>
+#include <libavutil/log.h>
+#include <libavutil/pixdesc.h>
+}
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <optional>
+#include <system_error>
+
+#include "expcap/base/error.h"
+#include "ffmpeg_raii.h"
+
+namespace expcap::capture {
+namespace ffmpeg {
+
+void QuietLogging() {
+  static std::once_flag once;
+  std::call_once(once, [] { av_log_set_level(AV_LOG_QUIET); });
+}
+
+}  // namespace ffmpeg
+
+namespace {
+
+// Consecutive decoder/demuxer errors after which a file is declared unreadable rather than
+// retried forever (guards against a hang on a stream that fails at the same spot).
+constexpr int kMaxConsecutiveErrors = 500;
+
+double ToSeconds(int64_t value, AVRational time_base) { return value * av_q2d(time_base); }
+
+}  // namespace
+
+void VideoReaderOptions::Check() const {
+  Require(threads >= 0, "video reader: threads must be >= 0, got " + std::to_string(threads));
+}
+
+class VideoReader::Impl {
+ public:
+  Impl(const std::filesystem::path& path, const VideoReaderOptions& options);
+
+  bool Read(Frame* frame);
+  void SeekTo(double t_s);
+
+  SourceInfo info;
+  int64_t corrupt_packets = 0;
+
+ private:
+  // Decodes the next frame into frame_ (no conversion). False at the end of the stream.
+  bool DecodeNext();
+  // Timestamp of frame_ in seconds from the stream start.
+  double FrameTimestamp();
+  // At the end of the stream: throws if the frames stopped more than a quarter of the stated
+  // duration early while the demuxer ran into the physical end of the file, and the corrupt
+  // packets seen do not account for the gap. That is a cut file (containers without an index,
+  // such as Matroska or AVI without idx1, open fine when cut) or one damaged beyond where the
+  // demuxer resyncs. Smaller gaps are what damaged packets dropped by the demuxer look like
+  // (AVI-like containers then shift later timestamps): fewer frames, not an error.
+  void CheckReachedTheEnd();
+  // Converts frame_ to 8-bit BGR.
+  cv::Mat ConvertToBgr();
+  [[noreturn]] void Fail(const std::string& what) const {
+    throw Error("cannot read video " + path_.string() + ": " + what);
+  }
+
+  std::filesystem::path path_;
+  ffmpeg::InputFormatContextPtr format_;
+  ffmpeg::CodecContextPtr decoder_;
+  ffmpeg::PacketPtr packet_;
+  ffmpeg::FramePtr frame_;
+  ffmpeg::SwsContextPtr sws_;
+  // Parameters sws_ was made for; rebuilt when a frame differs (size or format changes mid-stream).
+  int sws_width_ = 0, sws_height_ = 0, sws_format_ = -1, sws_colorspace_ = -1, sws_range_ = -1;
+  AVStream* stream_ = nullptr;  // owned by format_
+  int stream_index_ = -1;
+  int64_t start_pts_ = 0;   // stream start time, stream time base
+  bool draining_ = false;   // null packet sent: only buffered frames remain
+  bool finished_ = false;   // decoder returned AVERROR_EOF
+  int64_t next_index_ = 0;  // index of the next frame returned
+  double last_timestamp_s_ = -1.0;
+  bool duration_from_stream_ = false;  // info.duration_s is the video stream's own duration
+  bool end_checked_ = false;
+  std::optional<Frame> pending_;  // frame found by SeekTo, returned by the next Read
+};
+
+VideoReader::Impl::Impl(const std::filesystem::path& path, const VideoReaderOptions& options)
+    : path_(path) {
+  options.Check();
+  ffmpeg::QuietLogging();
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) Fail("no such file");
+  if (std::filesystem::is_directory(path, ec)) Fail("is a folder, not a video file");
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) Fail("cannot get file size: " + ec.message());
+  if (size == 0) Fail("file is empty (0 bytes)");
+
+  AVFormatContext* raw_format = nullptr;
+  int rc = avformat_open_input(&raw_format, path.c_str(), nullptr, nullptr);
+  // On failure avformat_open_input frees the context itself; own it only on success.
+  if (rc < 0) Fail("not a video FFmpeg can open (" + ffmpeg::ErrorText(rc) + ")");
+  format_.reset(raw_format);
+
+  rc = avformat_find_stream_info(format_.get(), nullptr);
+  if (rc < 0) Fail("cannot read stream information (" + ffmpeg::ErrorText(rc) + ")");
+
+  const AVCodec* codec = nullptr;
+  rc = av_find_best_stream(format_.get(), AVMEDIA_TYPE_VIDEO, -1, -1, &codec, 0);
+  if (rc == AVERROR_STREAM_NOT_FOUND) Fail("contains no video stream");
+  if (rc == AVERROR_DECODER_NOT_FOUND || codec == nullptr) {
+    Fail("no decoder for its video codec");
+  }
+  if (rc < 0) Fail("no usable video stream (" + ffmpeg::ErrorText(rc) + ")");
+  stream_index_ = rc;
+  stream_ = format_->streams[stream_index_];
+  const AVCodecParameters* par = stream_->codecpar;
+  if (par->width <= 0 || par->height <= 0) Fail("video stream has no frame size");
+
+  // Truncation check for containers with an index (MP4/MOV with the index at the front, MKV
+  // cues): an index entry past the end of the file means bytes are missing.
+  const int entries = avformat_index_get_entries_count(stream_);
+  if (entries > 0 && format_->pb != nullptr) {
+    const int64_t file_bytes = avio_size(format_->pb);
+    const AVIndexEntry* last = avformat_index_get_entry(stream_, entries - 1);
+    if (file_bytes > 0 && last != nullptr && last->pos >= 0 &&
+        last->pos + last->size > file_bytes) {
+      Fail("file is truncated (its index refers to byte " + std::to_string(last->pos + last->size) +
+           " but the file has " + std::to_string(file_bytes) + " bytes)");
+    }
+  }
+
+  AVCodecContext* raw_decoder = avcodec_alloc_context3(codec);
+  if (raw_decoder == nullptr) Fail("out of memory allocating the decoder");
+  decoder_.reset(raw_decoder);
+  rc = avcodec_parameters_to_context(decoder_.get(), par);
+  if (rc < 0) Fail("bad codec parameters (" + ffmpeg::ErrorText(rc) + ")");
+  decoder_->thread_count = options.threads;
+  decoder_->thread_type = FF_THREAD_FRAME | FF_THREAD_SLICE;
+  decoder_->pkt_timebase = stream_->time_base;
+  rc = avcodec_open2(decoder_.get(), codec, nullptr);
+  if (rc < 0)
+    Fail("cannot open the " + std::string(codec->name) + " decoder (" + ffmpeg::ErrorText(rc) +
+         ")");
+
+  AVPacket* raw_packet = av_packet_alloc();
+  if (raw_packet == nullptr) Fail("out of memory");
+  packet_.reset(raw_packet);
+  AVFrame* raw_frame = av_frame_alloc();
+  if (raw_frame == nullptr) Fail("out of memory");
+  frame_.reset(raw_frame);
+
+  start_pts_ = stream_->start_time != AV_NOPTS_VALUE ? stream_->start_time : 0;
+
+  info.path = path.string();
+  info.width = par->width;
+  info.height = par->height;
+  const AVRational rate = av_guess_frame_rate(format_.get(), stream_, nullptr);
+  info.fps = (rate.num > 0 && rate.den > 0) ? av_q2d(rate) : 0.0;
+  if (stream_->duration != AV_NOPTS_VALUE && stream_->duration > 0) {
+    info.duration_s = ToSeconds(stream_->duration, stream_->time_base);
+    duration_from_stream_ = true;
+  } else if (format_->duration != AV_NOPTS_VALUE && format_->duration > 0) {
+    info.duration_s = static_cast<double>(format_->duration) / AV_TIME_BASE;
+  }
+  info.frame_count = stream_->nb_frames > 0 ? stream_->nb_frames : -1;
+  info.codec = avcodec_get_name(par->codec_id);
+  const char* pix_name = av_get_pix_fmt_name(static_cast<AVPixelFormat>(par->format));
+  info.pixel_format = pix_name != nullptr ? pix_name : "unknown";
+  size_t matrix_size = 0;
+  const uint8_t* matrix = av_stream_get_side_data(stream_, AV_PKT_DATA_DISPLAYMATRIX, &matrix_size);
+  if (matrix != nullptr && matrix_size >= 9 * sizeof(int32_t)) {
+    const double angle = av_display_rotation_get(reinterpret_cast<const int32_t*>(matrix));
+    // +0.0 turns a -0 into 0 so "rotation: -0" is never reported.
+    if (std::isfinite(angle)) info.rotation_deg = angle + 0.0;
+  }
+  info.bit_rate = par->bit_rate > 0 ? par->bit_rate : format_->bit_rate;
+}
+
+bool VideoReader::Impl::DecodeNext() {
+  int consecutive_errors = 0;
+  while (!finished_) {
+    int rc = avcodec_receive_frame(decoder_.get(), frame_.get());
+    if (rc == 0) return true;
+    if (rc == AVERROR_EOF) {
+      finished_ = true;
+      break;
+    }
+    if (rc != AVERROR(EAGAIN)) {
+      // A frame that failed to decode (reported late with frame threading): skip it.
+      ++corrupt_packets;
+      if (++consecutive_errors > kMaxConsecutiveErrors)
+        Fail("decoder fails repeatedly (" + ffmpeg::ErrorText(rc) + ")");
+      continue;
+    }
+    if (draining_) {
+      // EAGAIN after the null packet would loop forever; the decoder has nothing more.
+      finished_ = true;
+      break;
+    }
+    rc = av_read_frame(format_.get(), packet_.get());
+    if (rc < 0) {
+      // End of file, or a read error on a truncated/damaged file: either way drain what the
+      // decoder holds. A non-EOF error counts as corrupt data.
+      if (rc != AVERROR_EOF) ++corrupt_packets;
+      avcodec_send_packet(decoder_.get(), nullptr);
+      draining_ = true;
+      continue;
+    }
+    ffmpeg::PacketUnrefGuard unref(packet_.get());
+    if (packet_->stream_index != stream_index_) continue;
+    rc = avcodec_send_packet(decoder_.get(), packet_.get());
+    if (rc < 0 && rc != AVERROR(EAGAIN)) {
+      ++corrupt_packets;
+      if (++consecutive_errors > kMaxConsecutiveErrors)
+        Fail("decoder fails repeatedly (" + ffmpeg::ErrorText(rc) + ")");
+    }
+  }
+  return false;
+}
+
+void VideoReader::Impl::CheckReachedTheEnd() {
+  if (end_checked_ || last_timestamp_s_ < 0 || info.duration_s <= 0 || info.fps <= 0) return;
+  end_checked_ = true;
+  const double frame_s = 1.0 / info.fps;
+  const double end_s = last_timestamp_s_ + frame_s;
+  // The stream's own duration is exact up to a frame; a container duration may include a longer
+  // audio track.
+  const double tolerance_s =
+      std::max(duration_from_stream_ ? 2.5 * frame_s : 1.0, 0.25 * info.duration_s);
+  const bool hit_end_of_file = format_->pb != nullptr && avio_feof(format_->pb) != 0;
+  const double missing_frames = (info.duration_s - end_s) * info.fps;
+  if (hit_end_of_file && end_s + tolerance_s < info.duration_s &&
+      missing_frames > static_cast<double>(corrupt_packets) + 2.5) {
+    char text[160];
+    std::snprintf(text, sizeof(text),
+                  "file is truncated or damaged: frames end at %.3f s but the container says "
+                  "%.3f s (last frame index %lld)",
+                  end_s, info.duration_s, static_cast<long long>(next_index_ - 1));
+    Fail(text);
+  }
+}
+
+double VideoReader::Impl::FrameTimestamp() {
+  const int64_t pts = frame_->best_effort_timestamp;
+  if (pts == AV_NOPTS_VALUE) {
+    // No timestamp at all: continue from the previous one at the nominal rate.
+    const double step = info.fps > 0 ? 1.0 / info.fps : 0.0;
+    return last_timestamp_s_ < 0 ? 0.0 : last_timestamp_s_ + step;
+  }
+  return ToSeconds(pts - start_pts_, stream_->time_base);
+}
+
+cv::Mat VideoReader::Impl::ConvertToBgr() {
+  const int w = frame_->width, h = frame_->height, fmt = frame_->format;
+  const int colorspace = frame_->colorspace, range = frame_->color_range;
+  if (!sws_ || w != sws_width_ || h != sws_height_ || fmt != sws_format_ ||
+      colorspace != sws_colorspace_ || range != sws_range_) {
+    SwsContext* raw = sws_getContext(w, h, static_cast<AVPixelFormat>(fmt), w, h, AV_PIX_FMT_BGR24,
+                                     SWS_BILINEAR | SWS_ACCURATE_RND | SWS_FULL_CHR_H_INT, nullptr,
+                                     nullptr, nullptr);
+    if (raw == nullptr) Fail("cannot convert pixel format " + info.pixel_format + " to BGR");
+    sws_.reset(raw);
+    // YUV->RGB matrix from the stream's colour metadata (BT.601 when unspecified, as players do
+    // for SD content); full ("JPEG") range when flagged.
+    const int cs = (colorspace == AVCOL_SPC_BT709) ? SWS_CS_ITU709 : SWS_CS_DEFAULT;
+    const int* coefficients = sws_getCoefficients(cs);
+    int* inv_table = nullptr;
+    int* table = nullptr;
+    int src_range = 0, dst_range = 0, brightness = 0, contrast = 0, saturation = 0;
+    if (sws_getColorspaceDetails(sws_.get(), &inv_table, &src_range, &table, &dst_range,
+                                 &brightness, &contrast, &saturation) >= 0) {
+      if (range == AVCOL_RANGE_JPEG) src_range = 1;
+      sws_setColorspaceDetails(sws_.get(), coefficients, src_range, table, dst_range, brightness,
+                               contrast, saturation);
+    }
+    sws_width_ = w;
+    sws_height_ = h;
+    sws_format_ = fmt;
+    sws_colorspace_ = colorspace;
+    sws_range_ = range;
+  }
+  cv::Mat bgr(h, w, CV_8UC3);
+  uint8_t* dst[1] = {bgr.data};
+  const int dst_stride[1] = {static_cast<int>(bgr.step[0])};
+  sws_scale(sws_.get(), frame_->data, frame_->linesize, 0, h, dst, dst_stride);
+  return bgr;
+}
+
+bool VideoReader::Impl::Read(Frame* frame) {
+  if (frame == nullptr) throw std::logic_error("VideoReader::Read: null frame");
+  if (pending_) {
+    *frame = std::move(*pending_);
+    pending_.reset();
+    next_index_ = frame->index + 1;
+    return true;
+  }
+  if (!DecodeNext()) {
+    CheckReachedTheEnd();
+    return false;
+  }
+  frame->timestamp_s = FrameTimestamp();
+  frame->bgr = ConvertToBgr();
+  frame->index = next_index_++;
+  last_timestamp_s_ = frame->timestamp_s;
+  av_frame_unref(frame_.get());
+  return true;
+}
+
+void VideoReader::Impl::SeekTo(double t_s) {
+  Require(std::isfinite(t_s), "cannot seek in " + path_.string() + ": time is not a number");
+  if (t_s < 0) t_s = 0;
+  pending_.reset();
+  // Half a microsecond of slack so that asking for exactly i/fps lands on frame i despite rounding.
+  constexpr double kSlackS = 5e-7;
+  // Seek to the key frame at or before t, then decode forward. Some demuxers land after the
+  // target; back off (1 s, 2 s, 4 s, ... earlier) until the first decoded frame is not past t.
+  double back_off_s = 0.0;
+  for (int attempt = 0;; ++attempt) {
+    const double target_s = std::max(0.0, t_s - back_off_s);
+    const int64_t target_pts =
+        start_pts_ + static_cast<int64_t>(std::floor(target_s / av_q2d(stream_->time_base)));
+    int rc = av_seek_frame(format_.get(), stream_index_, target_pts, AVSEEK_FLAG_BACKWARD);
+    if (rc < 0) {
+      // Fallback for streams without an index: restart from the first byte.
+      rc = avformat_seek_file(format_.get(), stream_index_, INT64_MIN, start_pts_, start_pts_, 0);
+      if (rc < 0)
+        Fail("cannot seek to " + std::to_string(t_s) + " s (" + ffmpeg::ErrorText(rc) + ")");
+    }
+    avcodec_flush_buffers(decoder_.get());
+    end_checked_ = false;
+    draining_ = false;
+    finished_ = false;
+    last_timestamp_s_ = -1.0;
+    if (!DecodeNext()) return;  // past the end: Read() returns false
+    double ts = FrameTimestamp();
+    if (ts > t_s + kSlackS && target_s > 0.0 && attempt < 20) {
+      back_off_s = back_off_s == 0.0 ? 1.0 : back_off_s * 2;
+      av_frame_unref(frame_.get());
+      continue;
+    }
+    // Decode forward (without colour conversion) to the first frame at or after t.
+    while (ts + kSlackS < t_s) {
+      last_timestamp_s_ = ts;
+      av_frame_unref(frame_.get());
+      if (!DecodeNext()) return;
+      ts = FrameTimestamp();
+    }
+    Frame found;
+    found.timestamp_s = ts;
+    found.bgr = ConvertToBgr();
+    found.index = info.fps > 0 ? std::llround(ts * info.fps) : 0;
+    last_timestamp_s_ = ts;
+    av_frame_unref(frame_.get());
+    pending_ = std::move(found);
+    return;
+  }
+}
+
+std::unique_ptr<VideoReader> VideoReader::Open(const std::filesystem::path& path,
+                                               const VideoReaderOptions& options) {
+  return std::unique_ptr<VideoReader>(new VideoReader(std::make_unique<Impl>(path, options)));
+}
+
+VideoReader::VideoReader(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+VideoReader::~VideoReader() = default;
+bool VideoReader::Read(Frame* frame) { return impl_->Read(frame); }
+const SourceInfo& VideoReader::info() const { return impl_->info; }
+void VideoReader::SeekTo(double t_s) { impl_->SeekTo(t_s); }
+int64_t VideoReader::corrupt_packets() const { return impl_->corrupt_packets; }
+
+}  // namespace expcap::capture

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <limits>
 
+#include <Eigen/LU>  // Matrix2d::inverse()
+
 namespace expcap::landmarks {
 
 Shape::Shape() {

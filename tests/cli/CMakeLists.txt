@@ -1,1 +1,17 @@
 # end-to-end tests of the expcap program; each engineer adds their own file here
+expcap_add_test(cli compare SRCS compare_cli_test.cc
+  LINK expcap::landmarks expcap_opencv nlohmann_json::nlohmann_json)
+add_dependencies(cli_compare expcap)
+# ctest drops the second ENVIRONMENT entry (EXPCAP_BIN) of expcap_add_test; compile the path in.
+target_compile_definitions(cli_compare PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")
+expcap_add_test(cli landmarks SRCS landmarks_cli_test.cc
+  LINK expcap::capture expcap_opencv)
+add_dependencies(cli_landmarks expcap)
+expcap_add_test(cli library SRCS library_cli_test.cc LINK expcap::library expcap::samples)
+add_dependencies(cli_library expcap)
+target_compile_definitions(cli_library PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>"
+  EXPCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+expcap_add_test(cli track SRCS track_cli_test.cc
+  LINK expcap::capture expcap::landmarks expcap::samples expcap_opencv)
+add_dependencies(cli_track expcap)
+target_compile_definitions(cli_track PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")

@@ -30,14 +30,15 @@ TempDir::~TempDir() {
 
 std::filesystem::path SharedDataDir() {
   const char* env = std::getenv("EXPCAP_SHARED_DATA");
-  if (env == nullptr || *env == '\0') return {};
+  if (env == nullptr || *env == '\0') env = EXPCAP_SHARED_DATA_DEFAULT;
+  if (*env == '\0') return {};
   std::filesystem::path p(env);
   return std::filesystem::exists(p) ? p : std::filesystem::path{};
 }
 
 std::filesystem::path ExpcapBinary() {
   const char* env = std::getenv("EXPCAP_BIN");
-  return env ? std::filesystem::path(env) : std::filesystem::path{};
+  return std::filesystem::path(env != nullptr && *env != '\0' ? env : EXPCAP_BIN_DEFAULT);
 }
 
 CommandResult RunCommand(const std::string& command_line) {

@@ -1,1 +1,232 @@
-// placeholder: being written
+#include "expcap/tracking/face_detector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <mutex>
+#include <string>
+
+#include <dlib/image_processing.h>
+#include <dlib/image_processing/frontal_face_detector.h>
+#include <dlib/opencv/cv_image.h>
+#include <dlib/serialize.h>
+#include <opencv2/imgproc.hpp>
+
+#include "expcap/base/error.h"
+#include "expcap/landmarks/formats.h"
+#include "expcap/landmarks/scheme.h"
+
+namespace expcap::tracking {
+namespace {
+
+namespace lm = expcap::landmarks;
+
+// DlibBoxFromShape's relation (see there), in units of the inter-ocular distance.
+constexpr double kDlibBoxSidePerIod = 1.68;
+constexpr double kDlibBoxOffsetXPerIod = 0.01;
+constexpr double kDlibBoxOffsetYPerIod = 0.01;
+
+// Process-wide cache of loaded shape predictors by canonical path: the model is ~100 MB and takes
+// about a second to deserialize, so it is loaded once and shared (read-only: dlib's
+// shape_predictor::operator() is const and keeps no state).
+std::shared_ptr<const dlib::shape_predictor> LoadShapePredictor(const std::filesystem::path& path) {
+  static std::mutex mutex;
+  static std::map<std::string, std::shared_ptr<const dlib::shape_predictor>> cache;
+  std::error_code ec;
+  Require(!path.empty(), "dlib shape predictor model path is empty: install the Debian package "
+                         "libdlib-data or give the path of shape_predictor_68_face_landmarks.dat");
+  Require(std::filesystem::is_regular_file(path, ec),
+          "dlib shape predictor model not found at '" + path.string() +
+              "': install the Debian package libdlib-data (apt-get install libdlib-data) or give "
+              "the path of shape_predictor_68_face_landmarks.dat");
+  const std::string key = std::filesystem::weakly_canonical(path, ec).string();
+  std::lock_guard<std::mutex> lock(mutex);
+  auto it = cache.find(key);
+  if (it != cache.end()) return it->second;
+  auto model = std::make_shared<dlib::shape_predictor>();
+  try {
+    dlib::deserialize(path.string()) >> *model;
+  } catch (const std::exception& e) {
+    throw Error("cannot read dlib shape predictor model '" + path.string() +
+                "' (corrupt or not a dlib model; reinstall libdlib-data): " + e.what());
+  }
+  if (model->num_parts() != static_cast<unsigned long>(lm::kNumIbugPoints)) {
+    throw Error("dlib model '" + path.string() + "' predicts " + std::to_string(model->num_parts()) +
+                " points, expected the 68-point iBUG model (shape_predictor_68_face_landmarks.dat)");
+  }
+  cache.emplace(key, model);
+  return model;
+}
+
+void RequireImage(const cv::Mat& image, const char* what) {
+  Require(!image.empty(), std::string(what) + ": empty image");
+  Require(image.type() == CV_8UC3 || image.type() == CV_8UC1,
+          std::string(what) + ": expected an 8-bit BGR or gray image, got OpenCV type " +
+              std::to_string(image.type()));
+}
+
+dlib::rectangle ToDlib(const cv::Rect& r) {
+  return dlib::rectangle(r.x, r.y, r.x + r.width - 1, r.y + r.height - 1);
+}
+
+lm::Shape ToShape(const dlib::full_object_detection& d) {
+  std::vector<Eigen::Vector2d> ibug(static_cast<size_t>(d.num_parts()));
+  for (unsigned long i = 0; i < d.num_parts(); ++i) {
+    ibug[i] = Eigen::Vector2d(static_cast<double>(d.part(i).x()), static_cast<double>(d.part(i).y()));
+  }
+  return lm::ShapeFromIbug68(ibug);
+}
+
+}  // namespace
+
+std::filesystem::path DefaultDlibModelPath() { return EXPCAP_DLIB_MODEL; }
+
+void FaceDetectorOptions::Check() const {
+  Require(detect_max_side == 0 || detect_max_side >= 80,
+          "face detector: detect_max_side must be 0 (no downscaling) or >= 80 pixels, got " +
+              std::to_string(detect_max_side));
+  Require(upsample >= 0 && upsample <= 3,
+          "face detector: upsample must be in 0..3, got " + std::to_string(upsample));
+  Require(std::isfinite(adjust_threshold) && std::abs(adjust_threshold) <= 10.0,
+          "face detector: adjust_threshold must be in [-10, 10], got " + std::to_string(adjust_threshold));
+}
+
+struct FaceLandmarkDetector::Impl {
+  std::shared_ptr<const dlib::shape_predictor> predictor;
+  dlib::frontal_face_detector detector = dlib::get_frontal_face_detector();
+
+  // Shape predictor on the full-resolution image (no copy: cv_image wraps the Mat's pixels).
+  dlib::full_object_detection Predict(const cv::Mat& image, const dlib::rectangle& box) const {
+    if (image.type() == CV_8UC3) {
+      const dlib::cv_image<dlib::bgr_pixel> view(image);
+      return (*predictor)(view, box);
+    }
+    const dlib::cv_image<unsigned char> view(image);
+    return (*predictor)(view, box);
+  }
+};
+
+FaceLandmarkDetector::FaceLandmarkDetector(const FaceDetectorOptions& options) : options_(options) {
+  options_.Check();
+  auto predictor = LoadShapePredictor(options_.model_path);  // first: a missing model fails fast
+  impl_ = std::make_unique<Impl>();
+  impl_->predictor = std::move(predictor);
+}
+
+FaceLandmarkDetector::~FaceLandmarkDetector() = default;
+FaceLandmarkDetector::FaceLandmarkDetector(FaceLandmarkDetector&&) noexcept = default;
+FaceLandmarkDetector& FaceLandmarkDetector::operator=(FaceLandmarkDetector&&) noexcept = default;
+
+std::vector<std::pair<cv::Rect, double>> FaceLandmarkDetector::DetectBoxes(const cv::Mat& image) {
+  RequireImage(image, "face detection");
+  // Detection runs on gray: dlib's HOG takes the strongest gradient over the colour channels, so
+  // gray computes one gradient instead of three, and finds the same faces on the real clips
+  // (tests/tracking/face_detector_test.cc, GrayInputGivesSameFaces).
+  cv::Mat gray;
+  if (image.type() == CV_8UC3) {
+    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  } else {
+    gray = image;
+  }
+  auto run = [&](double scale) {
+    cv::Mat scaled = gray;
+    if (scale != 1.0) {
+      const cv::Size size(std::max(1, static_cast<int>(std::lround(gray.cols * scale))),
+                          std::max(1, static_cast<int>(std::lround(gray.rows * scale))));
+      cv::resize(gray, scaled, size, 0, 0, scale < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR);
+    }
+    const double sx = static_cast<double>(scaled.cols) / image.cols;
+    const double sy = static_cast<double>(scaled.rows) / image.rows;
+    std::vector<dlib::rect_detection> dets;
+    const dlib::cv_image<unsigned char> view(scaled);
+    impl_->detector(view, dets, options_.adjust_threshold);
+    std::vector<std::pair<cv::Rect, double>> out;
+    out.reserve(dets.size());
+    for (const auto& d : dets) {
+      const dlib::rectangle& r = d.rect;
+      const double x0 = r.left() / sx, y0 = r.top() / sy;
+      const double x1 = (r.right() + 1) / sx, y1 = (r.bottom() + 1) / sy;
+      const cv::Rect box(static_cast<int>(std::lround(x0)), static_cast<int>(std::lround(y0)),
+                         std::max(1, static_cast<int>(std::lround(x1 - x0))),
+                         std::max(1, static_cast<int>(std::lround(y1 - y0))));
+      out.emplace_back(box, d.detection_confidence);
+    }
+    std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+    return out;
+  };
+  const int max_side = std::max(image.cols, image.rows);
+  const double up = std::pow(2.0, options_.upsample);
+  double scale = up;
+  if (options_.detect_max_side > 0 && max_side > options_.detect_max_side) {
+    scale = up * static_cast<double>(options_.detect_max_side) / max_side;
+  }
+  auto found = run(scale);
+  if (found.empty() && scale < up && options_.retry_full_resolution) found = run(up);
+  return found;
+}
+
+std::vector<Detection> FaceLandmarkDetector::Detect(const cv::Mat& image) {
+  const auto boxes = DetectBoxes(image);
+  std::vector<Detection> out;
+  out.reserve(boxes.size());
+  for (const auto& [box, score] : boxes) {
+    Detection d;
+    d.box = box;
+    d.score = score;
+    d.shape_in_image = ToShape(impl_->Predict(image, ToDlib(box)));
+    out.push_back(std::move(d));
+  }
+  return out;
+}
+
+std::optional<Detection> FaceLandmarkDetector::DetectLargest(const cv::Mat& image) {
+  const auto boxes = DetectBoxes(image);
+  if (boxes.empty()) return std::nullopt;
+  const auto it = std::max_element(boxes.begin(), boxes.end(), [](const auto& a, const auto& b) {
+    return a.first.area() < b.first.area();
+  });
+  Detection d;
+  d.box = it->first;
+  d.score = it->second;
+  d.shape_in_image = ToShape(impl_->Predict(image, ToDlib(d.box)));
+  return d;
+}
+
+Detection FaceLandmarkDetector::Refit(const cv::Mat& image, const cv::Rect& box_in_image) const {
+  RequireImage(image, "face refit");
+  Require(box_in_image.width > 0 && box_in_image.height > 0 &&
+              (box_in_image & cv::Rect(0, 0, image.cols, image.rows)).area() > 0,
+          "face refit: box (" + std::to_string(box_in_image.x) + "," + std::to_string(box_in_image.y) +
+              " " + std::to_string(box_in_image.width) + "x" + std::to_string(box_in_image.height) +
+              ") does not overlap the " + std::to_string(image.cols) + "x" +
+              std::to_string(image.rows) + " image");
+  Detection d;
+  d.box = box_in_image;
+  d.score = 0.0;
+  d.shape_in_image = ToShape(impl_->Predict(image, ToDlib(box_in_image)));
+  return d;
+}
+
+// Average relation between dlib's detector box and the points: box centre = mean of the outer eye
+// corners, nose bottom and mouth centre + offset * IOD, side = factor * IOD, IOD = |p35 - p44|.
+// Measured on every 15th frame of the 7 clips in shared/data/videos (~310 detections): side/IOD
+// 1.68 (sd 0.14), centre offset (0.01, 0.01) IOD (sd 0.04, 0.07).
+cv::Rect DlibBoxFromShape(const landmarks::Shape& s) {
+  const Eigen::Vector2d eye_l = s[lm::kOuterEyeCornerLeft], eye_r = s[lm::kOuterEyeCornerRight];
+  const Eigen::Vector2d nose = s[lm::kNoseBottom];
+  const Eigen::Vector2d mouth =
+      0.5 * (s[lm::kMouthCornerLeft] + s[lm::kMouthCornerRight]);
+  Require(eye_l.allFinite() && eye_r.allFinite() && nose.allFinite() && mouth.allFinite(),
+          "face box from points: eye corners, nose bottom and mouth corners must be finite");
+  const double iod = (eye_r - eye_l).norm();
+  Require(iod > 1.0, "face box from points: outer eye corners coincide (inter-ocular distance " +
+                         std::to_string(iod) + " px)");
+  const Eigen::Vector2d centre = (eye_l + eye_r + nose + mouth) / 4.0;
+  const double side = kDlibBoxSidePerIod * iod;
+  const double cx = centre.x() + kDlibBoxOffsetXPerIod * iod;
+  const double cy = centre.y() + kDlibBoxOffsetYPerIod * iod;
+  return cv::Rect(static_cast<int>(std::lround(cx - side / 2)), static_cast<int>(std::lround(cy - side / 2)),
+                  static_cast<int>(std::lround(side)), static_cast<int>(std::lround(side)));
+}
+
+}  // namespace expcap::tracking

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <vector>
 
 #include "expcap/capture/frame_source.h"
@@ -28,7 +29,8 @@ class ImageFolderSource : public FrameSource {
   size_t next_ = 0;
 };
 
-// Opens a video file or an image folder behind the FrameSource interface.
+// Opens a video file (VideoReader) or, for a directory, an image folder (ImageFolderSource, 25 fps)
+// behind the FrameSource interface. Throws expcap::Error naming the path.
 std::unique_ptr<FrameSource> OpenFrameSource(const std::filesystem::path& path);
 
 }  // namespace expcap::capture

@@ -6,10 +6,16 @@
 //  - JSON (expcap's own, versioned): {"format":"expcap-shapes","version":1,"scheme":"expcap59",
 //    "metadata":{...},"frames":[{"frame":0,"timestamp":0.0,"success":true,"confidence":1.0,
 //    "points":[[x,y],...59],"point_confidence":[...59],"stabilized_from_image":[[a,b,c],[d,e,f]]}]}
-//    Points of an unsuccessful frame may be null.
+//    Points of an unsuccessful frame may be null (the whole list, a point or a coordinate).
+//    Other format names, newer versions and other schemes are refused; metadata.coordinate_frame
+//    is "image" or "canonical"; point_confidence and stabilized_from_image are optional.
+//    Written with one frame a line.
 //  - Track CSV (point-scheme.md): frame,timestamp,confidence,success,x_0..x_58,y_0..y_58
-//    A success=0 row may have empty or NaN coordinates.
+//    A success=0 row may have empty or NaN coordinates (NaN is written as an empty field).
 //  - iBUG .pts: "version: 1", "n_points: 68" (mapped to 59) or 59, "{", one "x y" a line, "}".
+// In every format: frame indices are unique and >= 0, timestamps finite, confidence in [0, 1], and
+// a successful frame has 59 finite points. Numbers are written in the shortest form that reads
+// back to the same double, so write-then-read is bit-exact.
 #pragma once
 
 #include <filesystem>

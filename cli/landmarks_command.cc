@@ -1,0 +1,201 @@
+// expcap landmarks IMAGE... --csv OUT.csv [--overlay-dir DIR]: automatic 59 points for still
+// images (dlib's face detector + 68-point shape predictor, mapped by shared/docs/point-scheme.md),
+// one CSV row an image: image,success,x_0..x_58,y_0..y_58 (pixels of the image as decoded, EXIF
+// orientation applied). A folder argument stands for the images in it, in name order.
+#include <algorithm>
+#include <cctype>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/utils/logger.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "commands.h"
+#include "expcap/base/atomic_file.h"
+#include "expcap/base/error.h"
+#include "expcap/landmarks/scheme.h"
+#include "expcap/tracking/face_detector.h"
+#include "expcap/viz/draw_shape.h"
+#include "progress_bar.h"
+
+namespace expcap::cli {
+namespace {
+
+namespace fs = std::filesystem;
+namespace lm = expcap::landmarks;
+
+struct LandmarksArgs {
+  std::vector<std::string> inputs;
+  std::string csv;
+  std::string overlay_dir;
+  bool keep_going = false;
+  tracking::FaceDetectorOptions detector;
+};
+
+bool IsImageFile(const fs::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" ||
+         ext == ".tiff" || ext == ".webp" || ext == ".pgm" || ext == ".ppm";
+}
+
+// The images to process: files as given, folders expanded to their image files in name order.
+std::vector<fs::path> ExpandInputs(const std::vector<std::string>& inputs) {
+  std::vector<fs::path> out;
+  for (const auto& input : inputs) {
+    std::error_code ec;
+    if (fs::is_directory(input, ec)) {
+      std::vector<fs::path> files;
+      for (const auto& e : fs::directory_iterator(input, ec)) {
+        if (e.is_regular_file() && IsImageFile(e.path())) files.push_back(e.path());
+      }
+      Require(!ec, "cannot list folder '" + input + "': " + ec.message());
+      Require(!files.empty(), "folder '" + input + "' holds no image (png, jpg, bmp, tif, webp)");
+      std::sort(files.begin(), files.end());
+      out.insert(out.end(), files.begin(), files.end());
+    } else {
+      out.emplace_back(input);
+    }
+  }
+  return out;
+}
+
+// RFC 4180 quoting for a path that contains a comma, quote or line break.
+std::string CsvField(const std::string& text) {
+  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+  std::string out = "\"";
+  for (char c : text) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  return out + "\"";
+}
+
+std::string FormatCoordinate(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.10g", v);
+  return buffer;
+}
+
+// A file name in the overlay folder for `image`, unique within this run.
+fs::path OverlayPath(const fs::path& dir, const fs::path& image, std::set<std::string>* used) {
+  std::string name = image.stem().string() + ".landmarks.png";
+  for (int k = 2; used->count(name); ++k) name = image.stem().string() + "_" + std::to_string(k) + ".landmarks.png";
+  used->insert(name);
+  return dir / name;
+}
+
+void WriteOverlay(const fs::path& path, const cv::Mat& bgr, const std::optional<tracking::Detection>& d) {
+  cv::Mat canvas = bgr.clone();
+  const double scale = std::max(1.0, std::max(canvas.cols, canvas.rows) / 640.0);
+  if (d) {
+    cv::rectangle(canvas, d->box, cv::Scalar(0, 255, 255), static_cast<int>(std::lround(scale)));
+    viz::DrawShapeOptions options;
+    options.point_radius = 2.0 * scale;
+    options.line_width = scale;
+    viz::DrawShape(canvas, d->shape_in_image, options);
+  } else {
+    cv::putText(canvas, "no face", cv::Point(10, static_cast<int>(30 * scale)), cv::FONT_HERSHEY_SIMPLEX,
+                0.8 * scale, cv::Scalar(0, 0, 255), static_cast<int>(std::lround(2 * scale)));
+  }
+  std::vector<unsigned char> png;
+  Require(cv::imencode(".png", canvas, png), "cannot encode overlay for '" + path.string() + "'");
+  WriteFileAtomically(path, std::string(png.begin(), png.end()));
+}
+
+void RunLandmarks(const LandmarksArgs& args, const GlobalFlags& flags) {
+  const std::vector<fs::path> images = ExpandInputs(args.inputs);
+  // Unreadable images are reported here, once, as one line; not also by OpenCV's own logger.
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
+  if (!args.overlay_dir.empty()) {
+    std::error_code ec;
+    fs::create_directories(args.overlay_dir, ec);
+    Require(!ec && fs::is_directory(args.overlay_dir),
+            "cannot create overlay folder '" + args.overlay_dir + "'" + (ec ? ": " + ec.message() : ""));
+  }
+  tracking::FaceLandmarkDetector detector(args.detector);
+
+  AtomicFileWriter csv{fs::path(args.csv)};
+  std::ostream& out = csv.stream();
+  out << "image,success";
+  for (int i = 0; i < lm::kNumPoints; ++i) out << ",x_" << i;
+  for (int i = 0; i < lm::kNumPoints; ++i) out << ",y_" << i;
+  out << "\n";
+
+  ProgressBar bar("landmarks", flags.quiet || images.size() < 2);
+  const ProgressFn progress = bar.AsCallback();
+  std::set<std::string> overlay_names;
+  int64_t with_face = 0, unreadable = 0, done = 0;
+  for (const fs::path& image : images) {
+    std::error_code ec;
+    const cv::Mat bgr = fs::is_regular_file(image, ec) ? cv::imread(image.string(), cv::IMREAD_COLOR) : cv::Mat();
+    std::optional<tracking::Detection> found;
+    if (bgr.empty()) {
+      const std::string why = fs::exists(image, ec) ? "unreadable or not an image" : "no such file";
+      if (!args.keep_going) {
+        throw Error("cannot read image '" + image.string() + "': " + why +
+                    " (--keep-going records it as success=0 and continues)");
+      }
+      bar.Finish();
+      std::fprintf(stderr, "expcap: warning: cannot read image '%s': %s; recorded as success=0\n",
+                   image.string().c_str(), why.c_str());
+      ++unreadable;
+    } else {
+      found = detector.DetectLargest(bgr);
+      if (!args.overlay_dir.empty()) WriteOverlay(OverlayPath(args.overlay_dir, image, &overlay_names), bgr, found);
+    }
+    out << CsvField(image.string()) << "," << (found ? 1 : 0);
+    for (int axis = 0; axis < 2; ++axis) {
+      for (int i = 0; i < lm::kNumPoints; ++i) {
+        out << ",";
+        if (found) out << FormatCoordinate(found->shape_in_image[i][axis]);
+      }
+    }
+    out << "\n";
+    if (found) ++with_face;
+    ReportProgress(progress, ++done, static_cast<int64_t>(images.size()));
+  }
+  csv.Commit();
+  bar.Finish();
+  if (!flags.quiet) {
+    std::fprintf(stderr, "landmarks: %lld of %zu images with a face%s -> %s\n",
+                 static_cast<long long>(with_face), images.size(),
+                 unreadable ? (", " + std::to_string(unreadable) + " unreadable").c_str() : "",
+                 args.csv.c_str());
+  }
+}
+
+}  // namespace
+
+void RegisterLandmarks(CLI::App& app, const GlobalFlags& flags) {
+  auto args = std::make_shared<LandmarksArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "landmarks", "Find the 59 feature points automatically in still images (dlib)");
+  cmd->add_option("IMAGE", args->inputs, "Image files, or folders of images")->required();
+  cmd->add_option("--csv", args->csv, "Output CSV: image,success,x_0..x_58,y_0..y_58")->required();
+  cmd->add_option("--overlay-dir", args->overlay_dir,
+                  "Also write each image with its points drawn, as DIR/<name>.landmarks.png");
+  cmd->add_flag("--keep-going", args->keep_going,
+                "Record an unreadable image as success=0 instead of stopping with an error");
+  cmd->add_option("--dlib-model", args->detector.model_path,
+                  "dlib 68-point shape predictor (from the package libdlib-data)")
+      ->capture_default_str();
+  cmd->add_option("--upsample", args->detector.upsample,
+                  "Detector up-sampling steps for small faces (each doubles the image, ~4x time)")
+      ->check(CLI::Range(0, 3))
+      ->capture_default_str();
+  cmd->add_option("--detect-max-side", args->detector.detect_max_side,
+                  "Detect on a copy downscaled to at most this many pixels (0: full size)")
+      ->capture_default_str();
+  cmd->callback([args, &flags] {
+    args->detector.Check();
+    RunLandmarks(*args, flags);
+  });
+}
+
+}  // namespace expcap::cli

@@ -1,0 +1,264 @@
+// expcap track VIDEO --init auto|FILE -o TRACK.json [--csv TRACK.csv] [--overlay OUT.mp4]
+//   [--tracker blockmatch|dlib] [--block N] [--search N] [--cost sad|ssd|zncc]
+//   [--strategy full|diamond|pyramid] [--subpixel none|parabola|lsq] ...
+// Tracks the 59 feature points through a video (paper 6.1): block matching in the frame
+// stabilised on the inner eye corners, or the per-frame dlib baseline. Writes the track in
+// original-image pixels with per-frame stabilising transforms and confidences (JSON), the
+// point-scheme CSV, and an overlay video with the points and part contours on every frame.
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "commands.h"
+#include "expcap/base/error.h"
+#include "expcap/capture/image_folder_source.h"
+#include "expcap/capture/video_writer.h"
+#include "expcap/landmarks/formats.h"
+#include "expcap/tracking/block_tracker.h"
+#include "expcap/tracking/dlib_tracker.h"
+#include "expcap/tracking/face_detector.h"
+#include "expcap/tracking/track_video.h"
+#include "expcap/viz/draw_shape.h"
+#include "progress_bar.h"
+
+namespace expcap::cli {
+namespace {
+
+struct TrackArgs {
+  std::string video;
+  std::string init = "auto";
+  std::string output;
+  std::string csv;
+  std::string overlay;
+  std::string tracker = "blockmatch";
+  std::string cost, strategy, subpixel;
+  std::string model;
+  bool no_scale = false, no_mask = false;
+  tracking::TrackVideoOptions options;
+};
+
+// Draws one frame of the overlay: points and contours, or "face lost".
+cv::Mat OverlayFrame(const cv::Mat& bgr, const landmarks::FrameRecord& r) {
+  cv::Mat out = bgr.clone();
+  if (r.success && r.shape.AllFinite()) {
+    viz::DrawShape(out, r.shape);
+  } else {
+    cv::putText(out, "face lost", cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.6,
+                cv::Scalar(0, 0, 255), 2);
+  }
+  return out;
+}
+
+std::string SettingsJson(const TrackArgs& a) {
+  const auto& t = a.options.tracker;
+  nlohmann::ordered_json j;
+  j["tracker"] = a.tracker;
+  j["init"] = a.init;
+  if (a.tracker == "blockmatch") {
+    j["block"] = t.match.block;
+    j["search"] = t.match.search;
+    j["cost"] = std::string(tracking::MatchCostName(t.match.cost));
+    j["strategy"] = std::string(tracking::SearchStrategyName(t.match.strategy));
+    j["subpixel"] = std::string(tracking::SubpixelName(t.match.subpixel));
+    j["reference_search"] = t.reference_search;
+    j["stabilize_scale"] = t.stabilize_scale;
+    j["mask_background"] = t.mask_background;
+    j["anchor_radius"] = t.anchor_radius;
+    j["anchor_min_ncc"] = t.anchor_min_ncc;
+    j["segment_every"] = a.options.segment_every;
+    j["redetect_every"] = a.options.redetect_every;
+    j["refit_every"] = a.options.refit_every;
+    j["refit_tolerance"] = a.options.refit_tolerance;
+    j["refit_confident"] = a.options.refit_confident;
+    j["refit_far_tolerance"] = a.options.refit_far_tolerance;
+  }
+  return j.dump();
+}
+
+void ParseEnums(TrackArgs& a) {
+  auto& m = a.options.tracker.match;
+  if (!a.cost.empty()) {
+    const auto c = tracking::MatchCostFromName(a.cost);
+    Require(c.has_value(), "--cost: unknown cost '" + a.cost + "' (sad, ssd, zncc)");
+    m.cost = *c;
+  }
+  if (!a.strategy.empty()) {
+    const auto s = tracking::SearchStrategyFromName(a.strategy);
+    Require(s.has_value(),
+            "--strategy: unknown strategy '" + a.strategy + "' (full, diamond, pyramid)");
+    m.strategy = *s;
+  }
+  if (!a.subpixel.empty()) {
+    const auto s = tracking::SubpixelFromName(a.subpixel);
+    Require(s.has_value(),
+            "--subpixel: unknown method '" + a.subpixel + "' (none, parabola, lsq)");
+    m.subpixel = *s;
+  }
+  a.options.tracker.stabilize_scale = !a.no_scale;
+  a.options.tracker.mask_background = !a.no_mask;
+  Require(a.tracker == "blockmatch" || a.tracker == "dlib",
+          "--tracker: unknown tracker '" + a.tracker + "' (blockmatch, dlib)");
+  a.options.Check();
+}
+
+void RunTrack(TrackArgs a, const GlobalFlags& flags) {
+  ParseEnums(a);
+  auto source = capture::OpenFrameSource(a.video);
+  const capture::SourceInfo info = source->info();
+
+  tracking::FaceDetectorOptions detector_options;
+  if (!a.model.empty()) detector_options.model_path = a.model;
+  // The detector (a ~100 MB model) is loaded only when needed: --init auto, dlib, re-detection.
+  std::unique_ptr<tracking::FaceLandmarkDetector> detector;
+  bool detector_failed = false;
+  const auto get_detector = [&](bool required) -> tracking::FaceLandmarkDetector* {
+    if (!detector && !detector_failed) {
+      try {
+        detector = std::make_unique<tracking::FaceLandmarkDetector>(detector_options);
+      } catch (const Error&) {
+        detector_failed = true;
+        if (required) throw;
+      }
+    }
+    return detector.get();
+  };
+
+  std::optional<landmarks::Shape> first;
+  if (a.init != "auto") first = landmarks::ReadFirstShape(a.init);
+
+  std::unique_ptr<capture::VideoWriter> overlay;
+  if (!a.overlay.empty()) {
+    capture::VideoWriterOptions wo;
+    if (info.fps > 0) wo.fps = info.fps;
+    overlay = capture::VideoWriter::Open(a.overlay, info.width, info.height, wo);
+  }
+
+  ProgressBar bar("track", flags.quiet);
+  landmarks::ShapeSequence seq;
+  if (a.tracker == "dlib") {
+    tracking::DlibTrackOptions dlib_options;
+    dlib_options.max_frames = a.options.max_frames;
+    seq = tracking::DlibTrackVideo(*source, *get_detector(true), dlib_options, bar.AsCallback());
+    bar.Finish();
+    if (overlay) {
+      // The baseline keeps no frames: read the video again for the overlay.
+      auto again = capture::OpenFrameSource(a.video);
+      capture::Frame frame;
+      size_t k = 0;
+      while (k < seq.frames.size() && again->Read(&frame)) {
+        overlay->Write(OverlayFrame(frame.bgr, seq.frames[k++]));
+      }
+    }
+  } else {
+    if (!first) get_detector(true);
+    const tracking::Redetector redetect =
+        [&](const cv::Mat& bgr) -> std::optional<landmarks::Shape> {
+      tracking::FaceLandmarkDetector* d = get_detector(false);
+      if (d == nullptr) return std::nullopt;
+      const auto found = d->DetectLargest(bgr);
+      if (!found) return std::nullopt;
+      return found->shape_in_image;
+    };
+    const tracking::Refitter refit = [&](const cv::Mat& bgr, const landmarks::Shape& current)
+        -> std::optional<landmarks::Shape> {
+      tracking::FaceLandmarkDetector* d = get_detector(false);
+      if (d == nullptr) return std::nullopt;
+      return d->Refit(bgr, tracking::DlibBoxFromShape(current)).shape_in_image;
+    };
+    tracking::FrameObserver observer;
+    if (overlay) {
+      observer = [&](const capture::Frame& frame, const landmarks::FrameRecord& r) {
+        overlay->Write(OverlayFrame(frame.bgr, r));
+      };
+    }
+    tracking::TrackVideoStats stats;
+    seq = tracking::TrackVideo(*source, first, redetect, a.options, observer, bar.AsCallback(),
+                               &stats, refit);
+    bar.Finish();
+    if (!flags.quiet) {
+      std::fprintf(stderr,
+                   "track: %lld frames, %lld tracked, %lld lost, %lld re-acquired; "
+                   "matching %.3f ms/frame, segmentation %.3f ms/frame, %lld refits moved "
+                   "%lld points\n",
+                   static_cast<long long>(stats.frames), static_cast<long long>(stats.tracked),
+                   static_cast<long long>(stats.lost),
+                   static_cast<long long>(stats.reacquisitions),
+                   stats.track_ms / std::max<int64_t>(1, stats.frames),
+                   stats.segment_ms / std::max<int64_t>(1, stats.frames),
+                   static_cast<long long>(stats.refits), static_cast<long long>(stats.refit_moved));
+    }
+  }
+  seq.meta.source = a.video;
+  seq.meta.generator = "expcap " EXPCAP_VERSION " track";
+  seq.meta.settings_json = SettingsJson(a);
+  if (overlay) overlay->Close();
+  landmarks::WriteSequenceJson(seq, a.output);
+  if (!a.csv.empty()) landmarks::WriteTrackCsv(seq, a.csv);
+}
+
+}  // namespace
+
+void RegisterTrack(CLI::App& app, const GlobalFlags& flags) {
+  auto args = std::make_shared<TrackArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "track", "Track the 59 feature points through a video (paper 6.1: block matching in the "
+               "frame stabilised on the inner eye corners)");
+  cmd->add_option("video", args->video, "Video file or image folder")->required();
+  cmd->add_option("--init", args->init,
+                  "First-frame points: 'auto' (dlib detector) or a points file (.json, .csv, "
+                  ".pts with 59 or 68 points)")
+      ->capture_default_str();
+  cmd->add_option("-o,--output", args->output, "Track as JSON (points in image pixels)")
+      ->required();
+  cmd->add_option("--csv", args->csv, "Also write the track CSV (point-scheme.md)");
+  cmd->add_option("--overlay", args->overlay, "Overlay video: points and contours on every frame");
+  cmd->add_option("--tracker", args->tracker, "blockmatch (paper 6.1) or dlib (per-frame baseline)")
+      ->capture_default_str();
+  auto& o = args->options;
+  cmd->add_option("--block", o.tracker.match.block, "Block side in pixels (odd)")
+      ->capture_default_str();
+  cmd->add_option("--search", o.tracker.match.search,
+                  "Search range in pixels, stabilised frame")
+      ->capture_default_str();
+  cmd->add_option("--reference-search", o.tracker.reference_search,
+                  "Search range in pixels for the inner eye corners (head motion)")
+      ->capture_default_str();
+  cmd->add_option("--cost", args->cost, "Matching cost: sad, ssd, zncc (default zncc)");
+  cmd->add_option("--strategy", args->strategy,
+                  "Search strategy: full, diamond, pyramid (default diamond)");
+  cmd->add_option("--subpixel", args->subpixel,
+                  "Sub-pixel refinement: none, parabola, lsq (default lsq)");
+  cmd->add_option("--anchor-ncc", o.tracker.anchor_min_ncc,
+                  "NCC above which the first-frame template re-anchors a point")
+      ->capture_default_str();
+  cmd->add_flag("--no-scale", args->no_scale, "Stabilise rotation and translation only");
+  cmd->add_flag("--no-mask", args->no_mask, "Do not mask background pixels out of contour blocks");
+  cmd->add_option("--segment-every", o.segment_every,
+                  "Colour segmentation every N frames to notice a lost face (0: off)")
+      ->capture_default_str();
+  cmd->add_option("--redetect-every", o.redetect_every,
+                  "While the face is lost, try the detector every N frames")
+      ->capture_default_str();
+  cmd->add_option("--refit-every", o.refit_every,
+                  "Re-anchor on dlib's shape predictor every N frames (0: off)")
+      ->capture_default_str();
+  cmd->add_option("--refit-tolerance", o.refit_tolerance,
+                  "Points farther than this (IOD units) from the refit move onto it")
+      ->capture_default_str();
+  cmd->add_option("--refit-confident", o.refit_confident,
+                  "Points matched at least this confidently move only beyond --refit-far")
+      ->capture_default_str();
+  cmd->add_option("--refit-far", o.refit_far_tolerance,
+                  "Refit tolerance (IOD units) for confidently matched points")
+      ->capture_default_str();
+  cmd->add_option("--max-frames", o.max_frames, "Stop after N frames (-1: all)")
+      ->capture_default_str();
+  cmd->add_option("--model", args->model, "dlib 68-point shape predictor model file");
+  cmd->callback([args, &flags] { RunTrack(*args, flags); });
+}
+
+}  // namespace expcap::cli

@@ -1,0 +1,486 @@
+// Per-frame rendering: piecewise-affine warp of the person's neutral texture onto the frame's
+// shape and head pose, then eyeballs and mouth cavity inside the current outlines, lighting
+// drift and sensor noise. The warp maps every mesh vertex exactly, so the material under each
+// truth point is the same in every frame (up to bilinear resampling).
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <Eigen/LU>
+
+#include <opencv2/imgproc.hpp>
+
+#include "expcap/base/error.h"
+#include "expcap/samples/synthetic.h"
+#include "geometry.h"
+#include "render.h"
+
+namespace expcap::samples {
+
+using landmarks::Affine2d;
+using landmarks::kNumPoints;
+using landmarks::Part;
+using landmarks::Shape;
+
+struct ClipGenerator::Model {
+  Person person;
+  ClipOptions options;
+  internal::TextureFrame tex;
+  internal::PersonImages images;
+  cv::Mat background;
+  internal::InnerLipLayout lips;
+  std::vector<Eigen::Vector2d> rigid_in_face;   // forehead, ring and border vertices
+  // Satellite vertices: a small ring around each brow, nose and jaw point that moves with it,
+  // so the skin right around the point translates with it instead of being sheared (block
+  // matching then sees pure translation there). Owner point and neutral offset, face frame.
+  std::vector<std::pair<int, Eigen::Vector2d>> satellites;
+  std::vector<Eigen::Vector2d> vertices_in_tex; // all mesh vertices, neutral, texture pixels
+  std::vector<std::array<int, 3>> triangles;
+  std::array<double, 4> head_phase{};
+  std::array<double, 3> light_phase{};
+
+  // Mesh vertices for a shape in the face frame: 59 points, inner lips, rigid points.
+  std::vector<Eigen::Vector2d> Vertices(const Shape& shape_in_face) const {
+    std::vector<Eigen::Vector2d> v(shape_in_face.points.begin(), shape_in_face.points.end());
+    const auto inner = internal::InnerLipPoints(lips, person.neutral_in_face, shape_in_face);
+    v.insert(v.end(), inner.begin(), inner.end());
+    v.insert(v.end(), rigid_in_face.begin(), rigid_in_face.end());
+    for (const auto& [owner, offset] : satellites) v.push_back(shape_in_face[owner] + offset);
+    return v;
+  }
+  Affine2d FaceFromTexture() const {
+    Affine2d a;
+    a << 1.0 / tex.scale, 0, -tex.offset.x / tex.scale, 0, 1.0 / tex.scale, -tex.offset.y / tex.scale;
+    return a;
+  }
+};
+
+namespace {
+
+Eigen::Vector2d Transform(const Affine2d& a, const Eigen::Vector2d& p) {
+  return a.leftCols<2>() * p + a.col(2);
+}
+
+// Triangulation of the mesh: Delaunay over the vertices in the neutral texture, with the lips
+// held slightly apart so the mouth gap gets triangles of its own (they have zero area while the
+// mouth is closed and are covered by the cavity once it opens).
+std::vector<std::array<int, 3>> Triangulate(const std::vector<Eigen::Vector2d>& pts,
+                                            cv::Size size) {
+  cv::Subdiv2D subdiv(cv::Rect(-4, -4, size.width + 8, size.height + 8));
+  for (const auto& p : pts) subdiv.insert(cv::Point2f(static_cast<float>(p.x()), static_cast<float>(p.y())));
+  std::vector<cv::Vec6f> list;
+  subdiv.getTriangleList(list);
+  auto find = [&](float x, float y) {
+    for (size_t i = 0; i < pts.size(); ++i) {
+      if (std::abs(pts[i].x() - x) < 0.05 && std::abs(pts[i].y() - y) < 0.05) return static_cast<int>(i);
+    }
+    return -1;
+  };
+  std::vector<std::array<int, 3>> tris;
+  for (const auto& t : list) {
+    const int a = find(t[0], t[1]), b = find(t[2], t[3]), c = find(t[4], t[5]);
+    if (a < 0 || b < 0 || c < 0) continue;
+    tris.push_back({a, b, c});
+  }
+  return tris;
+}
+
+// Renders the texture through the mesh into `frame` (alpha over what is there). Vertices in
+// texture pixels (src) and image pixels (dst); pixel centres at integer coordinates.
+void WarpMesh(const cv::Mat& texture_bgra, const std::vector<Eigen::Vector2d>& src,
+              const std::vector<Eigen::Vector2d>& dst,
+              const std::vector<std::array<int, 3>>& tris, cv::Mat& frame) {
+  double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+  for (const auto& p : dst) {
+    x0 = std::min(x0, p.x()), y0 = std::min(y0, p.y());
+    x1 = std::max(x1, p.x()), y1 = std::max(y1, p.y());
+  }
+  const cv::Rect roi = cv::Rect(cvFloor(x0), cvFloor(y0), cvCeil(x1) - cvFloor(x0) + 1,
+                                cvCeil(y1) - cvFloor(y0) + 1) &
+                       cv::Rect(0, 0, frame.cols, frame.rows);
+  if (roi.empty()) return;
+  cv::Mat1f map_x(roi.size(), -1e4f), map_y(roi.size(), -1e4f);
+  for (const auto& t : tris) {
+    const Eigen::Vector2d d0 = dst[static_cast<size_t>(t[0])], d1 = dst[static_cast<size_t>(t[1])],
+                          d2 = dst[static_cast<size_t>(t[2])];
+    const Eigen::Vector2d s0 = src[static_cast<size_t>(t[0])], s1 = src[static_cast<size_t>(t[1])],
+                          s2 = src[static_cast<size_t>(t[2])];
+    Eigen::Matrix2d D;
+    D << d1 - d0, d2 - d0;
+    const double det = D.determinant();
+    if (std::abs(det) < 1e-9) continue;
+    const Eigen::Matrix2d Dinv = D.inverse();
+    Eigen::Matrix2d S;
+    S << s1 - s0, s2 - s0;
+    const Eigen::Matrix2d M = S * Dinv;  // texture from image, linear part
+    const int bx0 = std::max(roi.x, cvFloor(std::min({d0.x(), d1.x(), d2.x()})));
+    const int bx1 = std::min(roi.x + roi.width - 1, cvCeil(std::max({d0.x(), d1.x(), d2.x()})));
+    const int by0 = std::max(roi.y, cvFloor(std::min({d0.y(), d1.y(), d2.y()})));
+    const int by1 = std::min(roi.y + roi.height - 1, cvCeil(std::max({d0.y(), d1.y(), d2.y()})));
+    // Scanline rasterisation: along a row, the barycentric coordinates (b, g) of pixel x are
+    // linear in x, so each row's span inside the triangle is an interval found analytically.
+    constexpr double kEps = 1e-7;
+    const double b_dx = Dinv(0, 0), g_dx = Dinv(1, 0);
+    for (int y = by0; y <= by1; ++y) {
+      const double qy = y - d0.y();
+      const double b0 = Dinv(0, 1) * qy - Dinv(0, 0) * d0.x();  // b at x = 0
+      const double g0 = Dinv(1, 1) * qy - Dinv(1, 0) * d0.x();
+      double lo = bx0, hi = bx1;
+      // Each constraint c0 + c1 * x >= -eps narrows [lo, hi].
+      auto clip = [&](double c0, double c1) {
+        if (std::abs(c1) < 1e-15) {
+          if (c0 < -kEps) hi = lo - 1;
+          return;
+        }
+        const double x = (-kEps - c0) / c1;
+        if (c1 > 0) lo = std::max(lo, x); else hi = std::min(hi, x);
+      };
+      clip(b0, b_dx);
+      clip(g0, g_dx);
+      clip(1.0 - b0 - g0, -b_dx - g_dx);
+      const int xs = std::max(bx0, static_cast<int>(std::ceil(lo)));
+      const int xe = std::min(bx1, static_cast<int>(std::floor(hi)));
+      if (xs > xe) continue;
+      float* mx = map_x.ptr<float>(y - roi.y);
+      float* my = map_y.ptr<float>(y - roi.y);
+      Eigen::Vector2d src_x = s0 + M * Eigen::Vector2d(xs - d0.x(), qy);
+      const Eigen::Vector2d step = M.col(0);
+      for (int x = xs; x <= xe; ++x, src_x += step) {
+        mx[x - roi.x] = static_cast<float>(src_x.x());
+        my[x - roi.x] = static_cast<float>(src_x.y());
+      }
+    }
+  }
+  cv::Mat layer;
+  cv::remap(texture_bgra, layer, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+            cv::Scalar(0, 0, 0, 0));
+  cv::Mat out = frame(roi);
+  for (int y = 0; y < roi.height; ++y) {
+    const cv::Vec4b* l = layer.ptr<cv::Vec4b>(y);
+    cv::Vec3b* o = out.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < roi.width; ++x) {
+      const int a = l[x][3];
+      if (a == 0) continue;
+      for (int c = 0; c < 3; ++c) o[x][c] = static_cast<uchar>((l[x][c] * a + o[x][c] * (255 - a) + 127) / 255);
+    }
+  }
+}
+
+constexpr int kShift = 4;
+std::vector<cv::Point> Fixed(const std::vector<cv::Point2d>& pts, cv::Point2d origin) {
+  std::vector<cv::Point> out;
+  for (const auto& p : pts) {
+    out.emplace_back(cvRound((p.x - origin.x) * 16), cvRound((p.y - origin.y) * 16));
+  }
+  return out;
+}
+
+// Shows `layer_tex` (texture frame, moved rigidly by image_from_tex) inside the closed outline
+// (image pixels), optionally darkened by `shadow_line` (image pixels) of width shadow_px.
+void CompositeInside(const cv::Mat& layer_tex, const Affine2d& image_from_tex,
+                     const std::vector<cv::Point2d>& smooth, const std::vector<cv::Point2d>& poly,
+                     const std::vector<cv::Point2d>& shadow_line, double shadow_px, cv::Mat& frame) {
+  double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+  for (const auto& p : smooth) {
+    x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
+  }
+  const int pad = 3 + cvCeil(shadow_px);
+  const cv::Rect roi = cv::Rect(cvFloor(x0) - pad, cvFloor(y0) - pad, cvCeil(x1 - x0) + 2 * pad + 1,
+                                cvCeil(y1 - y0) + 2 * pad + 1) &
+                       cv::Rect(0, 0, frame.cols, frame.rows);
+  if (roi.empty()) return;
+  const cv::Point2d origin(roi.x, roi.y);
+  cv::Mat1b mask(roi.size(), uchar{0});
+  cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{Fixed(smooth, origin)}, cv::Scalar(255),
+               cv::LINE_AA, kShift);
+  cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{Fixed(poly, origin)}, cv::Scalar(255),
+               cv::LINE_8, kShift);
+  cv::Mat1b shadow(roi.size(), uchar{0});
+  if (!shadow_line.empty()) {
+    cv::polylines(shadow, std::vector<std::vector<cv::Point>>{Fixed(shadow_line, origin)}, false,
+                  cv::Scalar(255), std::max(1, cvRound(shadow_px)), cv::LINE_AA, kShift);
+    cv::GaussianBlur(shadow, shadow, cv::Size(), std::max(0.5, 0.5 * shadow_px));
+  }
+  // Layer pixels for the roi: texture position of roi pixel (x, y) = tex_from_image (x+rx, y+ry).
+  const Affine2d tex_from_image = landmarks::Inverse(image_from_tex);
+  cv::Mat m(2, 3, CV_64F);
+  for (int r = 0; r < 2; ++r) {
+    m.at<double>(r, 0) = tex_from_image(r, 0);
+    m.at<double>(r, 1) = tex_from_image(r, 1);
+    m.at<double>(r, 2) = tex_from_image(r, 2) + tex_from_image(r, 0) * roi.x + tex_from_image(r, 1) * roi.y;
+  }
+  cv::Mat layer;
+  cv::warpAffine(layer_tex, layer, m, roi.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                 cv::BORDER_REPLICATE);
+  cv::Mat out = frame(roi);
+  for (int y = 0; y < roi.height; ++y) {
+    const cv::Vec3b* l = layer.ptr<cv::Vec3b>(y);
+    const uchar* mk = mask.ptr<uchar>(y);
+    const uchar* sh = shadow.ptr<uchar>(y);
+    cv::Vec3b* o = out.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < roi.width; ++x) {
+      if (mk[x] == 0) continue;
+      const double a = mk[x] / 255.0, dark = 1.0 - 0.45 * sh[x] / 255.0;
+      for (int c = 0; c < 3; ++c) {
+        o[x][c] = cv::saturate_cast<uchar>(l[x][c] * dark * a + o[x][c] * (1.0 - a));
+      }
+    }
+  }
+}
+
+std::vector<cv::Point2d> ToCvAll(const std::vector<Eigen::Vector2d>& pts) {
+  std::vector<cv::Point2d> out;
+  for (const auto& p : pts) out.push_back(internal::ToCv(p));
+  return out;
+}
+
+void DrawLine(cv::Mat& frame, const std::vector<cv::Point2d>& pts, cv::Scalar colour,
+              double thickness) {
+  cv::polylines(frame, std::vector<std::vector<cv::Point>>{Fixed(pts, {0, 0})}, false, colour,
+                std::max(1, cvRound(thickness)), cv::LINE_AA, kShift);
+}
+
+}  // namespace
+
+ClipGenerator::ClipGenerator(const Person& person, const ClipOptions& options) {
+  options.Check();
+  Require(person.neutral_in_face.AllFinite(),
+          "synthetic clip: person " + std::to_string(person.id) + " has non-finite neutral points");
+  Require(person.face_scale_px > 0 && std::isfinite(person.face_scale_px),
+          "synthetic clip: person " + std::to_string(person.id) + " has invalid face_scale_px");
+  auto model = std::make_shared<Model>();
+  model->person = person;
+  model->options = options;
+  internal::TextureFrame& tf = model->tex;
+  tf.scale = options.iod_px / person.face_scale_px;
+  tf.unit = options.iod_px;
+  tf.size = cv::Size(cvRound(4.4 * tf.unit), cvRound(5.2 * tf.unit));
+  tf.offset = cv::Point2d(2.2 * tf.unit, 2.0 * tf.unit);
+  model->images = internal::RenderPersonImages(person, tf);
+  model->background = internal::RenderBackground(person, cv::Size(options.width, options.height),
+                                                 options.seed);
+  model->lips = internal::MakeInnerLipLayout(person.neutral_in_face);
+
+  // Rigid vertices (face frame pixels): a forehead row, temples, a ring around the head and the
+  // texture's border. They move with the head only.
+  const double u = person.face_scale_px;
+  auto& rigid = model->rigid_in_face;
+  for (double x : {-0.55, -0.28, 0.0, 0.28, 0.55}) rigid.emplace_back(x * u, -0.68 * u);
+  rigid.emplace_back(-0.98 * u, -0.32 * u);
+  rigid.emplace_back(0.98 * u, -0.32 * u);
+  for (int k = 0; k < 20; ++k) {
+    const double a = 2.0 * std::numbers::pi * k / 20.0;
+    rigid.emplace_back(1.4 * u * std::cos(a), 0.15 * u + 2.0 * u * std::sin(a));
+  }
+  const double bx = 2.2 * u, top = -2.0 * u, bottom = 3.2 * u;
+  for (double x : {-1.0, -0.5, 0.0, 0.5, 1.0}) {
+    rigid.emplace_back(x * bx, top);
+    rigid.emplace_back(x * bx, bottom);
+  }
+  for (double f : {0.2, 0.45, 0.7}) {
+    rigid.emplace_back(-bx, top + f * (bottom - top));
+    rigid.emplace_back(bx, top + f * (bottom - top));
+  }
+  {
+    // Ring radius: 0.35 of the distance to the nearest other vertex (so neighbouring rings keep
+    // 30 % of their spacing free to absorb the relative motion), at most 0.06 IOD.
+    const std::vector<Eigen::Vector2d> base = model->Vertices(person.neutral_in_face);
+    for (int i = 0; i < kNumPoints; ++i) {
+      const Part part = landmarks::Point(i).part;
+      if (part == Part::kEyeLeft || part == Part::kEyeRight || part == Part::kMouth) continue;
+      double nearest = 1e18;
+      for (size_t j = 0; j < base.size(); ++j) {
+        if (static_cast<int>(j) != i) nearest = std::min(nearest, (base[j] - base[static_cast<size_t>(i)]).norm());
+      }
+      const double r = std::min(0.06 * u, 0.35 * nearest);
+      if (r < 1.0) continue;
+      for (int k = 0; k < 6; ++k) {
+        const double a = std::numbers::pi * (2.0 * k + 1.0) / 6.0;
+        model->satellites.emplace_back(i, Eigen::Vector2d(r * std::cos(a), r * std::sin(a)));
+      }
+    }
+  }
+  const std::vector<Eigen::Vector2d> neutral = model->Vertices(person.neutral_in_face);
+  const Affine2d face_to_tex = landmarks::Inverse(model->FaceFromTexture());
+  for (const auto& p : neutral) model->vertices_in_tex.push_back(Transform(face_to_tex, p));
+  std::vector<Eigen::Vector2d> topology = model->vertices_in_tex;
+  const size_t n_inner = model->lips.upper.size();
+  for (size_t j = 0; j < n_inner; ++j) {
+    topology[kNumPoints + j].y() -= 0.02 * tf.unit;
+    topology[kNumPoints + n_inner + j].y() += 0.02 * tf.unit;
+  }
+  model->triangles = Triangulate(topology, tf.size);
+  Require(model->triangles.size() > 60, "synthetic clip: face mesh triangulation failed");
+
+  cv::RNG rng(internal::MixSeed(options.seed, 0x4EAD0000ULL + static_cast<uint64_t>(person.id)));
+  for (double& p : model->head_phase) p = rng.uniform(0.0, 2.0 * std::numbers::pi);
+  for (double& p : model->light_phase) p = rng.uniform(0.0, 2.0 * std::numbers::pi);
+  model_ = std::move(model);
+}
+
+ClipGenerator::~ClipGenerator() = default;
+ClipGenerator::ClipGenerator(const ClipGenerator&) = default;
+ClipGenerator& ClipGenerator::operator=(const ClipGenerator&) = default;
+ClipGenerator::ClipGenerator(ClipGenerator&&) noexcept = default;
+ClipGenerator& ClipGenerator::operator=(ClipGenerator&&) noexcept = default;
+
+int ClipGenerator::num_frames() const { return model_->options.frames; }
+const Person& ClipGenerator::person() const { return model_->person; }
+const ClipOptions& ClipGenerator::options() const { return model_->options; }
+double ClipGenerator::TimestampOf(int k) const { return k / model_->options.fps; }
+
+Shape ClipGenerator::TruthInFace(int k) const {
+  const Model& m = *model_;
+  const double a = IntensityAt(m.person, m.options, TimestampOf(k));
+  return m.person.neutral_in_face + PersonExpressionDisplacement(m.person, m.options.expression, a);
+}
+
+Affine2d ClipGenerator::ImageFromFace(int k) const {
+  const Model& m = *model_;
+  const HeadMotion& h = m.options.head;
+  const double t = TimestampOf(k), w = 2.0 * std::numbers::pi / h.period_s;
+  const double tx = h.translation_px * std::sin(w * t + m.head_phase[0]);
+  const double ty = 0.6 * h.translation_px * std::sin(w * t / 1.3 + m.head_phase[1]);
+  // Rotation in degrees; positive turns clockwise on screen (image y points down).
+  const double rot = h.rotation_deg * std::numbers::pi / 180.0 * std::sin(w * t / 1.1 + m.head_phase[2]);
+  const double scale = m.tex.scale * (1.0 + h.scale * std::sin(w * t / 1.7 + m.head_phase[3]));
+  const double c = std::cos(rot) * scale, s = std::sin(rot) * scale;
+  Affine2d a;
+  a << c, -s, 0.5 * m.options.width + tx, s, c, 0.4 * m.options.height + ty;
+  return a;
+}
+
+Shape ClipGenerator::TruthInImage(int k) const {
+  return landmarks::Apply(ImageFromFace(k), TruthInFace(k));
+}
+
+cv::Mat ClipGenerator::RenderFrame(int k, Shape* truth_in_image) const {
+  const Model& m = *model_;
+  Require(k >= 0 && k < m.options.frames, "synthetic clip: frame " + std::to_string(k) +
+                                              " out of range [0, " +
+                                              std::to_string(m.options.frames) + ")");
+  const Shape face = TruthInFace(k);
+  const Affine2d image_from_face = ImageFromFace(k);
+  const Affine2d image_from_tex = landmarks::Compose(image_from_face, m.FaceFromTexture());
+  const std::vector<Eigen::Vector2d> verts_face = m.Vertices(face);
+  std::vector<Eigen::Vector2d> verts_img;
+  verts_img.reserve(verts_face.size());
+  for (const auto& p : verts_face) verts_img.push_back(Transform(image_from_face, p));
+
+  cv::Mat frame = m.background.clone();
+  WarpMesh(m.images.head_bgra, m.vertices_in_tex, verts_img, m.triangles, frame);
+  const double iod_img = m.options.iod_px * std::sqrt(std::abs(image_from_face.leftCols<2>().determinant())) /
+                         m.tex.scale;
+
+  // Eyes: the eyeball layer inside the current lid outline, a shadow under the upper lid, the
+  // lash line along it.
+  for (Part part : {Part::kEyeLeft, Part::kEyeRight}) {
+    std::vector<cv::Point2d> contour;
+    std::vector<int> up, low;
+    for (int i : landmarks::PartPoints(part)) {
+      contour.push_back(internal::ToCv(verts_img[static_cast<size_t>(i)]));
+      if (!internal::NameHas(i, "lower")) up.push_back(i);
+      if (!internal::NameHas(i, "upper")) low.push_back(i);
+    }
+    auto by_face_x = [&](int a, int b) { return face[a].x() < face[b].x(); };
+    std::sort(up.begin(), up.end(), by_face_x);
+    std::sort(low.begin(), low.end(), by_face_x);
+    std::vector<cv::Point2d> upper, lower;
+    for (int i : up) upper.push_back(internal::ToCv(verts_img[static_cast<size_t>(i)]));
+    for (int i : low) lower.push_back(internal::ToCv(verts_img[static_cast<size_t>(i)]));
+    upper = internal::CatmullRom(upper, 8, false);
+    lower = internal::CatmullRom(lower, 8, false);
+    CompositeInside(m.images.eyeballs, image_from_tex, internal::CatmullRom(contour, 8, true),
+                    contour, upper, 0.035 * iod_img, frame);
+    DrawLine(frame, lower, cv::Scalar(m.person.look.skin[0] * 0.6, m.person.look.skin[1] * 0.55,
+                                      m.person.look.skin[2] * 0.6),
+             std::max(1.0, 0.008 * iod_img));
+    DrawLine(frame, upper, cv::Scalar(28, 24, 26), std::max(1.0, 0.022 * iod_img));
+  }
+
+  // Mouth: the cavity inside the inner lips when they part.
+  {
+    const size_t n = m.lips.upper.size();
+    double gap = 0;
+    for (size_t j = 0; j < n; ++j) {
+      gap = std::max(gap, verts_face[kNumPoints + n + j].y() - verts_face[kNumPoints + j].y());
+    }
+    if (gap * m.tex.scale > 0.25) {
+      std::vector<Eigen::Vector2d> ring = {verts_img[landmarks::kMouthCornerLeft]};
+      for (size_t j = 0; j < n; ++j) ring.push_back(verts_img[kNumPoints + j]);
+      ring.push_back(verts_img[landmarks::kMouthCornerRight]);
+      for (size_t j = n; j-- > 0;) ring.push_back(verts_img[kNumPoints + n + j]);
+      const std::vector<cv::Point2d> poly = ToCvAll(ring);
+      CompositeInside(m.images.cavity, image_from_tex, internal::CatmullRom(poly, 6, true), poly,
+                      {}, 0, frame);
+    }
+  }
+
+  // Lighting drift (a global gain and a horizontal gradient, both slowly varying) and sensor
+  // noise, in one pass. The noise is Gaussian-like (Irwin-Hall sum of four uniforms from a
+  // xorshift64 stream of its own per frame, so frames can be rendered in any order and fast).
+  const double L = m.options.lighting_drift, sigma = m.options.noise_sigma;
+  if (L > 0 || sigma > 0) {
+    const double t = TimestampOf(k);
+    const double gain = 1.0 + 0.15 * L * std::sin(2 * std::numbers::pi * t / 4.0 + m.light_phase[0]);
+    const double grad = 0.2 * L * std::sin(2 * std::numbers::pi * t / 6.0 + m.light_phase[1]);
+    std::vector<float> col(static_cast<size_t>(frame.cols));
+    for (int x = 0; x < frame.cols; ++x) {
+      col[static_cast<size_t>(x)] =
+          static_cast<float>(gain * (1.0 + grad * (x - 0.5 * frame.cols) / frame.cols));
+    }
+    uint64_t state = internal::MixSeed(m.options.seed, 0x0015E000ULL + static_cast<uint64_t>(k)) | 1;
+    // Per channel the sum of four 4-bit uniforms (16 random bits): mean 30, variance
+    // 4 * (16^2 - 1) / 12 = 85, so the unit step is sigma / 9.2 grey levels.
+    const float noise_scale = static_cast<float>(sigma / std::sqrt(85.0));
+    for (int y = 0; y < frame.rows; ++y) {
+      uchar* row = frame.ptr<uchar>(y);
+      for (int x = 0; x < frame.cols; ++x) {
+        const float g = col[static_cast<size_t>(x)];
+        uint64_t r = 0;
+        if (sigma > 0) {
+          state ^= state << 13;
+          state ^= state >> 7;
+          state ^= state << 17;
+          r = state;
+        }
+        for (int c = 0; c < 3; ++c) {
+          float v = row[3 * x + c] * g;
+          if (sigma > 0) {
+            const uint64_t bits = r >> (16 * c);
+            const int sum = static_cast<int>((bits & 0xF) + ((bits >> 4) & 0xF) +
+                                             ((bits >> 8) & 0xF) + ((bits >> 12) & 0xF));
+            v += static_cast<float>(sum - 30) * noise_scale;
+          }
+          row[3 * x + c] = cv::saturate_cast<uchar>(v);
+        }
+      }
+    }
+  }
+  if (truth_in_image != nullptr) *truth_in_image = landmarks::Apply(image_from_face, face);
+  return frame;
+}
+
+landmarks::ShapeSequence ClipGenerator::TruthSequence(const std::string& source) const {
+  const Model& m = *model_;
+  landmarks::ShapeSequence seq;
+  seq.meta.source = source;
+  seq.meta.fps = m.options.fps;
+  seq.meta.width = m.options.width;
+  seq.meta.height = m.options.height;
+  seq.meta.coordinate_frame = "image";
+  seq.meta.generator = "expcap synth";
+  seq.meta.settings_json = ClipSettingsJson(m.person, m.options);
+  for (int k = 0; k < m.options.frames; ++k) {
+    landmarks::FrameRecord r;
+    r.frame_index = k;
+    r.timestamp_s = TimestampOf(k);
+    r.success = true;
+    r.confidence = 1.0;
+    r.shape = TruthInImage(k);
+    seq.frames.push_back(std::move(r));
+  }
+  return seq;
+}
+
+}  // namespace expcap::samples

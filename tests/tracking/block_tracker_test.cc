@@ -1,0 +1,147 @@
+// Block tracker core (paper 6.1 steps 2-3) on a textured image moved by known similarities:
+// accuracy against exact ground truth, stabilisation, loss and re-acquisition, input checks.
+#include "expcap/tracking/block_tracker.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <Eigen/LU>
+
+#include "expcap/base/error.h"
+#include "texture_helpers.h"
+
+namespace expcap::tracking {
+namespace {
+
+using landmarks::Affine2d;
+using landmarks::Shape;
+using landmarks::Apply;
+
+// Head motion of frame k: rotation up to 8 deg, scale +-5 %, translation up to 25 px.
+Affine2d MotionAt(int k, const Eigen::Vector2d& centre) {
+  const double t = k / 25.0;
+  return testing::Similarity(centre, 8.0 * std::sin(2 * M_PI * t / 3.0),
+                             1.0 + 0.05 * std::sin(2 * M_PI * t / 2.3),
+                             {25.0 * std::sin(2 * M_PI * t / 3.1), 15.0 * std::cos(2 * M_PI * t / 2.7) - 15.0});
+}
+
+TEST(BlockTracker, FollowsSimilarityMotionWithinOnePercentIod) {
+  const cv::Mat texture = testing::Texture(480, 360, 21, 2.0, /*bgr=*/true);
+  const Eigen::Vector2d centre(240, 180);
+  const Shape first = testing::GridShape(centre, 18.0);
+  for (auto strategy : {SearchStrategy::kDiamond, SearchStrategy::kPyramid, SearchStrategy::kFull}) {
+    BlockTrackerOptions o;
+    o.match.strategy = strategy;
+    BlockTracker tracker(o);
+    tracker.Start(testing::Warp(texture, MotionAt(0, centre)), Apply(MotionAt(0, centre), first));
+    double sum = 0.0, worst = 0.0;
+    const int frames = 80;
+    for (int k = 1; k < frames; ++k) {
+      const Affine2d motion = MotionAt(k, centre);
+      const TrackStep step = tracker.Track(testing::Warp(texture, motion));
+      ASSERT_TRUE(step.success) << "frame " << k;
+      const Shape truth = Apply(motion, first);
+      const double nme = landmarks::NormalizedMeanError(step.shape_in_image, truth);
+      sum += nme;
+      worst = std::max(worst, nme);
+      EXPECT_GT(step.confidence, 0.8);
+      // Stabilisation maps this frame's points back onto the first frame's.
+      const Shape back = Apply(step.stabilized_from_image, truth);
+      EXPECT_LT((back[landmarks::kInnerEyeCornerLeft] - first[landmarks::kInnerEyeCornerLeft]).norm(), 0.5);
+      EXPECT_LT(landmarks::NormalizedMeanError(back, first), 0.01);
+    }
+    const double mean = sum / (frames - 1);
+    std::printf("%s: mean NME %.4f%%, max %.4f%%\n",
+                std::string(SearchStrategyName(strategy)).c_str(), 100 * mean, 100 * worst);
+    EXPECT_LT(mean, 0.005) << SearchStrategyName(strategy);
+    EXPECT_LT(worst, 0.02) << SearchStrategyName(strategy);
+  }
+}
+
+TEST(BlockTracker, MarksLostFrameAndReacquires) {
+  const cv::Mat texture = testing::Texture(400, 300, 22, 2.0);
+  const Eigen::Vector2d centre(200, 150);
+  const Shape first = testing::GridShape(centre, 16.0);
+  BlockTracker tracker;
+  tracker.Start(texture, first);
+  // The face goes: a blank wall with sensor noise (nothing of the first frame's appearance).
+  cv::Mat other(300, 400, CV_8U, cv::Scalar(128));
+  cv::Mat noise(300, 400, CV_8S);
+  cv::randn(noise, 0, 3);
+  cv::add(other, noise, other, cv::noArray(), CV_8U);
+  int frames_to_loss = 0;
+  while (!tracker.lost() && frames_to_loss < 5) {
+    const TrackStep step = tracker.Track(other);
+    ++frames_to_loss;
+    if (!step.success) {
+      EXPECT_FALSE(step.shape_in_image.AllFinite());
+    }
+  }
+  EXPECT_EQ(frames_to_loss, 1);  // noticed on the first frame without the face
+  EXPECT_TRUE(tracker.lost());
+  // It comes back moved; a detector (here: the truth, 2 px off) hands the points over.
+  const Affine2d moved = testing::Similarity(centre, 3.0, 1.0, {12, -7});
+  const cv::Mat back = testing::Warp(texture, moved);
+  Shape detected = Apply(moved, first);
+  for (int i = 0; i < landmarks::kNumPoints; ++i) detected[i] += Eigen::Vector2d(1.5, -1.0);
+  const TrackStep re = tracker.Reacquire(back, detected);
+  EXPECT_TRUE(re.success);
+  EXPECT_FALSE(tracker.lost());
+  // The first-frame templates pull the handed-over points back onto the true ones.
+  TrackStep step;
+  for (int k = 0; k < 3; ++k) step = tracker.Track(back);
+  ASSERT_TRUE(step.success);
+  EXPECT_LT(landmarks::NormalizedMeanError(step.shape_in_image, Apply(moved, first)), 0.01);
+}
+
+TEST(BlockTracker, StartRejectsBadPoints) {
+  const cv::Mat img = testing::Texture(200, 150, 23);
+  BlockTracker tracker;
+  Shape s = testing::GridShape({100, 75}, 10.0);
+  Shape outside = s;
+  outside[7] = Eigen::Vector2d(250, 20);
+  try {
+    tracker.Start(img, outside);
+    FAIL() << "expected an Error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("point 7"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("outside"), std::string::npos) << e.what();
+  }
+  Shape nan = s;
+  nan[3].x() = std::nan("");
+  EXPECT_THROW(tracker.Start(img, nan), Error);
+  Shape same = s;
+  same[landmarks::kInnerEyeCornerRight] = same[landmarks::kInnerEyeCornerLeft];
+  EXPECT_THROW(tracker.Start(img, same), Error);
+  EXPECT_THROW(tracker.Start(cv::Mat(), s), Error);
+  tracker.Start(img, s);
+  EXPECT_THROW(tracker.Track(testing::Texture(100, 100, 1)), Error);  // size changed
+}
+
+TEST(BlockTrackerOptions, CheckNamesField) {
+  BlockTrackerOptions o;
+  o.anchor_radius = 100;
+  try {
+    o.Check();
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("anchor radius"), std::string::npos);
+  }
+  o = {};
+  o.match.block = 4;
+  EXPECT_THROW(BlockTracker{o}, Error);
+}
+
+TEST(SimilarityFromTwoPoints, InvertsAKnownSimilarity) {
+  const Eigen::Vector2d a(10, 20), b(50, 25);
+  const Affine2d motion = testing::Similarity({30, 30}, 12.0, 1.1, {5, -3});
+  const Affine2d back = SimilarityFromTwoPoints(Apply(motion, a), Apply(motion, b), a, b, true);
+  const Affine2d id = landmarks::Compose(back, motion);
+  EXPECT_LT((id - landmarks::IdentityAffine()).norm(), 1e-9);
+  const Affine2d rigid = SimilarityFromTwoPoints(Apply(motion, a), Apply(motion, b), a, b, false);
+  EXPECT_NEAR(rigid.leftCols<2>().determinant(), 1.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace expcap::tracking

@@ -1,0 +1,82 @@
+// The tracker on generated faces with exact ground truth (samples::ClipGenerator): every
+// expression, several people, head motion, sensor noise, lighting drift; started from the true
+// first frame. Goal (issue): mean NME under 1 % of the IOD, no frame over 5 %.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+
+#include "expcap/samples/synthetic.h"
+#include "expcap/tracking/track_video.h"
+#include "synthetic_source.h"
+
+namespace expcap::tracking {
+namespace {
+
+struct Score {
+  double mean = 0, worst = 0;
+  int64_t lost = 0;
+};
+
+Score TrackAndScore(const samples::ClipGenerator& gen, const TrackVideoOptions& options) {
+  testing::GeneratorSource source(gen);
+  TrackVideoStats stats;
+  const landmarks::ShapeSequence track =
+      TrackVideo(source, gen.TruthInImage(0), {}, options, {}, {}, &stats);
+  Score s;
+  EXPECT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
+  for (const auto& r : track.frames) {
+    if (!r.success) {
+      ++s.lost;
+      continue;
+    }
+    const double nme =
+        landmarks::NormalizedMeanError(r.shape, gen.TruthInImage(static_cast<int>(r.frame_index)));
+    s.mean += nme;
+    s.worst = std::max(s.worst, nme);
+  }
+  s.mean /= std::max<int64_t>(1, static_cast<int64_t>(track.frames.size()) - s.lost);
+  return s;
+}
+
+samples::ClipOptions SmallClip(samples::Expression e, uint64_t seed) {
+  samples::ClipOptions o;
+  o.expression = e;
+  o.width = 400;
+  o.height = 300;
+  o.iod_px = 80;
+  o.frames = 60;
+  o.head.translation_px = 15;
+  o.head.rotation_deg = 6;
+  o.head.scale = 0.04;
+  o.noise_sigma = 2.0;
+  o.lighting_drift = 0.3;
+  o.seed = seed;
+  return o;
+}
+
+TEST(TrackSynthetic, AllExpressionsSeveralPeopleUnderOnePercent) {
+  TrackVideoOptions options;
+  double sum = 0, worst = 0;
+  int clips = 0;
+  for (int person_id = 0; person_id < 3; ++person_id) {
+    const samples::Person person = samples::MakePerson(person_id, 1000 + person_id, 80.0);
+    for (samples::Expression e : samples::kAllExpressions) {
+      const samples::ClipGenerator gen(person, SmallClip(e, 7 + person_id));
+      const Score s = TrackAndScore(gen, options);
+      std::printf("person %d %-9s mean NME %.3f%%  max %.3f%%  lost %lld\n", person_id,
+                  std::string(samples::ExpressionName(e)).c_str(), 100 * s.mean, 100 * s.worst,
+                  static_cast<long long>(s.lost));
+      EXPECT_EQ(s.lost, 0) << "person " << person_id << " " << samples::ExpressionName(e);
+      EXPECT_LT(s.worst, 0.05) << "person " << person_id << " " << samples::ExpressionName(e);
+      sum += s.mean;
+      worst = std::max(worst, s.worst);
+      ++clips;
+    }
+  }
+  std::printf("all: mean NME %.3f%%, worst frame %.3f%%\n", 100 * sum / clips, 100 * worst);
+  EXPECT_LT(sum / clips, 0.01);
+}
+
+}  // namespace
+}  // namespace expcap::tracking

@@ -1,0 +1,106 @@
+// Block matching of one feature point (paper 6.1 step 3): a square block (template) taken around
+// the point in one frame is searched for in a window of the next frame. Blocks and windows are
+// sampled through an affine map ("patch frame" -> image), so the caller can match in the
+// stabilised frame of 6.1 step 2 without warping whole images: only the pixels compared are
+// resampled.
+//
+// Units: patch and window coordinates are pixels of the patch frame (for the tracker: stabilised
+// first-frame pixels), origin at the patch's top-left sample, x right, y down.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "expcap/landmarks/shape.h"
+
+namespace expcap::tracking {
+
+// Matching cost. SAD and SSD compare grey levels directly; ZNCC (zero-mean normalised cross
+// correlation, cost = 1 - ncc) ignores gain and offset, so it survives lighting drift.
+enum class MatchCost { kSad, kSsd, kZncc };
+// Search strategy over integer offsets: exhaustive, a large-then-small diamond descent from the
+// predicted offset, or coarse-to-fine (full search at half resolution, then +-2 px at full).
+enum class SearchStrategy { kFull, kDiamond, kPyramid };
+// Sub-pixel refinement of the best integer offset: none, a separable parabola through the cost
+// at the neighbouring offsets, or a least-squares patch alignment (Gauss-Newton on translation,
+// gain and bias, bicubic interpolation of the window).
+enum class Subpixel { kNone, kParabola, kLeastSquares };
+
+std::string_view MatchCostName(MatchCost c);
+std::string_view SearchStrategyName(SearchStrategy s);
+std::string_view SubpixelName(Subpixel s);
+std::optional<MatchCost> MatchCostFromName(std::string_view name);
+std::optional<SearchStrategy> SearchStrategyFromName(std::string_view name);
+std::optional<Subpixel> SubpixelFromName(std::string_view name);
+
+struct BlockMatchOptions {
+  int block = 11;   // block side in pixels (odd, >= 5): the template is block x block samples
+  int search = 8;   // search range in pixels: offsets in [-search, search]^2 are considered
+  MatchCost cost = MatchCost::kZncc;
+  SearchStrategy strategy = SearchStrategy::kDiamond;
+  Subpixel subpixel = Subpixel::kLeastSquares;
+  void Check() const;  // throws expcap::Error naming the bad field
+  int window() const { return block + 2 * search; }  // window side in pixels
+};
+
+// A square grey-level patch, row-major float samples (0..255). A template may carry a weight
+// per sample (0 or 1; empty = all 1): samples of weight 0 take no part in the cost, so a block on
+// the face contour compares only face pixels, not the background the face moves over.
+struct Patch {
+  int size = 0;
+  std::vector<float> px;
+  std::vector<float> weight;
+  float at(int x, int y) const { return px[static_cast<size_t>(y * size + x)]; }
+};
+
+// Samples a size x size patch from an 8-bit single-channel image: sample (u, v) is the bilinear
+// interpolation of `gray` at image_from_patch * (u, v, 1). Outside the image, the nearest border
+// pixel is used. Returns the fraction of samples that fell outside the image (0..1).
+double SamplePatch(const cv::Mat& gray, const landmarks::Affine2d& image_from_patch, int size,
+                   Patch* out);
+
+// image_from_patch for a size x size patch centred on point `center` of a frame F with map
+// image_from_frame, at `step` frame pixels per sample (1 = full resolution, 2 = half).
+landmarks::Affine2d PatchToImage(const landmarks::Affine2d& image_from_frame,
+                                 const Eigen::Vector2d& center, int size, double step = 1.0);
+
+struct MatchResult {
+  Eigen::Vector2d offset = Eigen::Vector2d::Zero();  // best offset from the window centre, px
+  double cost = 0.0;   // cost at the best integer offset (per sample)
+  double ncc = 0.0;    // normalised cross-correlation at the best integer offset, -1..1
+  int evaluations = 0; // cost evaluations used (for benchmarks)
+};
+
+// Finds `templ` (block x block) in `window` (window() x window(), centred on the predicted
+// position). `start` is the integer offset the descent strategies begin at (ignored by full
+// search). For kPyramid, `window_half` must be the same window sampled at step 2 (size
+// block + search, rounded to odd) and `templ_half` the template at step 2 (block/2 rounded to odd);
+// pass nullptr for other strategies.
+MatchResult MatchBlock(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
+                       Eigen::Vector2i start = Eigen::Vector2i::Zero(),
+                       const Patch* templ_half = nullptr, const Patch* window_half = nullptr);
+
+// Full search over the offsets within +-radius of `centre` (clipped to the window), then the
+// options' sub-pixel refinement; the window may have any size >= the template's (difference
+// even). Used to re-anchor a point to its first-frame template near another template's match.
+MatchResult MatchBlockNear(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
+                           Eigen::Vector2i centre, int radius);
+
+// Sub-pixel position (options.subpixel) of the integer offset `best` of `templ` in `window`, as
+// an offset from the window centre; lets a caller search with kNone and refine only the winner.
+Eigen::Vector2d RefineOffset(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
+                             Eigen::Vector2i best);
+
+// Sizes of the half-resolution template and window used by kPyramid.
+int HalfBlock(const BlockMatchOptions& options);
+int HalfWindow(const BlockMatchOptions& options);
+
+// Normalised cross-correlation of two equally sized patches (-1..1; 0 if either is flat).
+double Ncc(const Patch& a, const Patch& b);
+
+}  // namespace expcap::tracking

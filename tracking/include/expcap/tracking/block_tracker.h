@@ -1,0 +1,153 @@
+// The block-matching tracker of paper 6.1, steps 2 and 3, for one video, one frame at a time.
+//
+// Step 2 (stabilisation): the two inner eye corners (landmarks::kInnerEyeCornerLeft/Right) are
+// matched first, in image pixels; the similarity (rotation, translation, optionally scale) that
+// maps them back onto their first-frame positions is the frame's `stabilized_from_image`. The
+// stabilised frame is therefore the first frame's pixel grid, in which only expression moves.
+// Step 3 (block matching): every other point is matched in the stabilised frame. Nothing is
+// warped but the compared pixels: each block and search window is sampled through
+// image_from_stabilized (block_matcher.h).
+//
+// Template update (what keeps a track locked for minutes): each point keeps two templates, the
+// first-frame block (never changes, no drift, but fails when the face looks different) and the
+// previous-frame block (follows appearance change, but accumulates drift). A point is found with
+// the previous-frame block over the full search range, then the first-frame block is searched
+// close to that result and wins when it matches well: the track re-anchors to the first frame
+// whenever the face returns to a look it had there. A per-part constraint pulls badly matched
+// points along with their part (its well matched points' mean motion).
+//
+// Loss: when the matches become poor (mean NCC), the eye corners leave the image, or the
+// stabilising scale jumps, the frame is marked lost (success = false) and the tracker waits for
+// Reacquire() (the video driver re-detects the face).
+#pragma once
+
+#include <array>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "expcap/landmarks/shape.h"
+#include "expcap/tracking/block_matcher.h"
+
+namespace expcap::tracking {
+
+struct BlockTrackerOptions {
+  BlockMatchOptions match;      // blocks of all points, searched in the stabilised frame
+  int reference_search = 16;    // search range (px) for the inner eye corners, in the image
+  bool stabilize_scale = true;  // stabilisation includes scale (else rotation + translation)
+  // Blocks on the face contour compare only pixels inside the first frame's face outline (jaw
+  // closed over the forehead), so the background the head moves over does not drag them.
+  bool mask_background = true;
+  // First-frame template: searched within +-anchor_radius px of the previous-frame match; used
+  // when its NCC is at least anchor_min_ncc.
+  int anchor_radius = 2;
+  double anchor_min_ncc = 0.75;
+  // Part constraint: a point whose best NCC is below this moves with its part instead.
+  double min_point_ncc = 0.4;
+  // Plausibility (IOD units): a point's displacement from the first frame may differ from its
+  // part's median displacement by at most part_tolerance (brows, eyes, nose) or
+  // loose_part_tolerance (jaw and mouth, which open).
+  double part_tolerance = 0.12;
+  double loose_part_tolerance = 0.3;
+  // Loss: mean point NCC below lost_mean_ncc, mean NCC of the first-frame templates (the face's
+  // own appearance; the previous-frame ones would follow anything) below lost_first_ncc, both
+  // eye-corner NCCs below lost_reference_ncc,
+  // more than max_outside of an eye-corner window outside the image, or the stabilising scale
+  // more than max_scale_change (ratio - 1) away from the first frame's.
+  double lost_mean_ncc = 0.3;
+  double lost_first_ncc = 0.5;
+  double lost_reference_ncc = 0.3;
+  double max_outside = 0.4;
+  double max_scale_change = 0.4;
+  void Check() const;  // throws expcap::Error naming the bad field
+};
+
+struct TrackStep {
+  bool success = false;
+  landmarks::Shape shape_in_image;            // NaN when !success
+  std::array<double, landmarks::kNumPoints> point_confidence{};  // 0..1 (NCC clipped at 0)
+  double confidence = 0.0;                    // mean point confidence
+  landmarks::Affine2d stabilized_from_image = landmarks::IdentityAffine();
+  int evaluations = 0;                        // cost evaluations this frame (benchmarks)
+};
+
+class BlockTracker {
+ public:
+  explicit BlockTracker(const BlockTrackerOptions& options = {});
+
+  // Starts on the first frame (8-bit BGR or gray) with its points in image pixels. Throws
+  // expcap::Error if a point is not finite or outside the frame, or the eye corners coincide.
+  void Start(const cv::Mat& frame, const landmarks::Shape& shape_in_image);
+  // Tracks the next frame (same size as the first). Before Start() it is a programmer error.
+  TrackStep Track(const cv::Mat& frame);
+  // After a loss: continues from points found by a detector in `frame`, keeping the first-frame
+  // templates and stabilised frame. The frame's own result is returned (tracked from there).
+  TrackStep Reacquire(const cv::Mat& frame, const landmarks::Shape& shape_in_image);
+
+  // Re-anchoring on an independent fit of the same frame (e.g. dlib's shape predictor, paper 6.1
+  // leaves the first-frame points to the user; a detector is our user): points of the last
+  // tracked frame farther than tolerance_iod * IOD from `fit_in_image` move onto it and restart
+  // their previous-frame template there. Returns how many moved. Call after a successful Track().
+  // Points whose last confidence is at least `confident` are moved only beyond far_tolerance_iod:
+  // a well matched block is more precise than the fit, a poorly matched one (flat skin, the jaw
+  // line) is not.
+  int Correct(const cv::Mat& frame, const landmarks::Shape& fit_in_image, double tolerance_iod,
+              double confident = 2.0, double far_tolerance_iod = 1e9);
+
+  // Declares the face lost (e.g. colour segmentation found none): Track() must not be called
+  // again before Reacquire().
+  void MarkLost() { lost_ = true; }
+
+  bool started() const { return started_; }
+  bool lost() const { return lost_; }
+  const landmarks::Shape& first_shape_in_image() const { return first_shape_; }
+  // The last successful shape (image pixels); NaN before Start().
+  const landmarks::Shape& last_shape_in_image() const { return last_shape_; }
+  const BlockTrackerOptions& options() const { return options_; }
+
+ private:
+  struct PointState {
+    Patch first, first_half;  // first-frame template (and half resolution for kPyramid)
+    Patch prev, prev_half;    // previous-frame template
+    Eigen::Vector2d in_stab = Eigen::Vector2d::Zero();   // position, stabilised frame (px)
+    Eigen::Vector2d velocity = Eigen::Vector2d::Zero();  // last motion in the frame it is matched in
+  };
+  struct PointMatch {
+    Eigen::Vector2d position;  // in the frame the window was sampled in
+    double ncc = 0.0;
+    double outside = 0.0;
+    double first_ncc = 0.0;  // NCC of the first-frame template near the match
+    bool anchored = false;   // the first-frame template won
+    int evaluations = 0;
+  };
+
+  PointMatch MatchPoint(const cv::Mat& gray, PointState& p, const landmarks::Affine2d& image_from_frame,
+                        const Eigen::Vector2d& centre_in_frame, int search);
+  void UpdateTemplates(const cv::Mat& gray, const landmarks::Affine2d& image_from_stab);
+  cv::Mat ToGray(const cv::Mat& frame) const;
+
+  BlockTrackerOptions options_;
+  bool started_ = false;
+  bool lost_ = false;
+  cv::Size size_;
+  landmarks::Shape first_shape_;
+  landmarks::Shape last_shape_;
+  double first_reference_distance_ = 0.0;  // |p38 - p41| in the first frame, px
+  landmarks::Affine2d image_from_stab_ = landmarks::IdentityAffine();
+  std::array<Eigen::Vector2d, 2> reference_in_image_;  // eye corners, previous frame
+  std::array<Eigen::Vector2d, 2> reference_velocity_;
+  std::vector<PointState> points_;
+  std::array<double, landmarks::kNumPoints> last_confidence_{};
+  cv::Mat gray_;  // scratch
+};
+
+// The similarity mapping image points (a_now, b_now) onto (a_ref, b_ref) (stabilized_from_image
+// for the eye corners, paper 6.1 step 2). Without scale, the map is a rotation about the
+// midpoint plus the midpoint translation.
+landmarks::Affine2d SimilarityFromTwoPoints(const Eigen::Vector2d& a_now, const Eigen::Vector2d& b_now,
+                                            const Eigen::Vector2d& a_ref, const Eigen::Vector2d& b_ref,
+                                            bool with_scale);
+
+}  // namespace expcap::tracking

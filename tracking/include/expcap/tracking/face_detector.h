@@ -1,0 +1,83 @@
+// Automatic feature points for a frame: dlib's frontal HOG face detector followed by dlib's
+// 68-point shape predictor (Kazemi & Sullivan's regression-tree cascade, model file from the
+// Debian package libdlib-data), mapped to expcap's 59 points (shared/docs/point-scheme.md). It
+// gives the first-frame points the paper specifies by hand (6.1: "59 feature points are first
+// specified ... in the first frame"), re-detects a lost face, and is the per-frame baseline.
+//
+// Thread-safety: the shape-predictor model (~100 MB) is immutable, loaded once per process and
+// path, and shared by all detectors. A FaceLandmarkDetector itself holds scratch state of the HOG
+// detector: use one object per thread (constructing a second one for an already loaded model is
+// cheap); its methods must not be called concurrently on the same object.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "expcap/landmarks/shape.h"
+
+namespace expcap::tracking {
+
+// The model path configured at build time (CMake cache variable EXPCAP_DLIB_MODEL).
+std::filesystem::path DefaultDlibModelPath();
+
+struct FaceDetectorOptions {
+  std::filesystem::path model_path = DefaultDlibModelPath();
+  // HOG detection runs on a copy whose longer side is at most this many pixels (0: never
+  // downscale); boxes are mapped back to the original frame. dlib's detector finds faces of at
+  // least ~80x80 pixels at the scale it sees, so 480 keeps faces of ~1/6 of the frame.
+  int detect_max_side = 480;
+  // Pyramid up-sampling steps of the detector (each doubles the image it sees) for small faces;
+  // costs ~4x time per step.
+  int upsample = 0;
+  // When nothing is found on the downscaled copy, try again at full resolution.
+  bool retry_full_resolution = true;
+  // Added to dlib's detection threshold: negative finds more (weaker) faces, positive fewer.
+  double adjust_threshold = 0.0;
+  void Check() const;  // Throws expcap::Error naming the offending field.
+};
+
+struct Detection {
+  cv::Rect box;                    // face box in image pixels (dlib's detector convention)
+  double score = 0.0;              // HOG detector score (larger = surer); 0 for Refit results
+  landmarks::Shape shape_in_image; // 59 points, image pixels
+};
+
+class FaceLandmarkDetector {
+ public:
+  // Loads (or reuses) the shape predictor. Throws expcap::Error if the model file is missing or
+  // unreadable, saying to install libdlib-data or pass another path.
+  explicit FaceLandmarkDetector(const FaceDetectorOptions& options = {});
+  ~FaceLandmarkDetector();
+  FaceLandmarkDetector(FaceLandmarkDetector&&) noexcept;
+  FaceLandmarkDetector& operator=(FaceLandmarkDetector&&) noexcept;
+
+  // All faces in an 8-bit BGR (or gray) image, best score first; empty when there is none.
+  // Throws expcap::Error for an empty image or another pixel type.
+  std::vector<Detection> Detect(const cv::Mat& image);
+  // The face with the largest box, or nullopt.
+  std::optional<Detection> DetectLargest(const cv::Mat& image);
+  // Only the shape predictor, in a given box (image pixels): the fast path for per-frame
+  // tracking and re-fitting. The box must overlap the image.
+  Detection Refit(const cv::Mat& image, const cv::Rect& box_in_image) const;
+  // Face boxes only (no shape), best first.
+  std::vector<std::pair<cv::Rect, double>> DetectBoxes(const cv::Mat& image);
+
+  const FaceDetectorOptions& options() const { return options_; }
+
+ private:
+  struct Impl;
+  FaceDetectorOptions options_;
+  std::unique_ptr<Impl> impl_;
+};
+
+// A box in the convention of dlib's face detector for a face with these points (image pixels):
+// derived from the eye, nose and mouth positions with the average box-to-points relation of the
+// detector, so that Refit(image, DlibBoxFromShape(previous_shape)) keeps tracking a face.
+// Throws expcap::Error if the needed points are not finite.
+cv::Rect DlibBoxFromShape(const landmarks::Shape& shape_in_image);
+
+}  // namespace expcap::tracking

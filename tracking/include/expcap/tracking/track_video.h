@@ -1,0 +1,74 @@
+// Tracking a whole video with the block-matching tracker (paper 6.1): frames are streamed from a
+// FrameSource one at a time (memory does not grow with the video, only the 59-point records do),
+// the face is segmented by colour (6.1 step 1, capture/skin_segmentation.h) to notice when it is
+// gone, and a lost face is re-detected every few frames and handed back to the tracker.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+
+#include "expcap/base/progress.h"
+#include "expcap/capture/frame_source.h"
+#include "expcap/landmarks/shape.h"
+#include "expcap/tracking/block_tracker.h"
+
+namespace expcap::tracking {
+
+struct TrackVideoOptions {
+  BlockTrackerOptions tracker;
+  // Colour segmentation (6.1 step 1) every this many frames (0: off). A frame whose segmentation
+  // finds no face, or whose tracked eye corners fall outside the face mask, is lost.
+  int segment_every = 1;
+  // While lost, the re-detector runs every this many frames (1: every frame).
+  int redetect_every = 3;
+  // Re-anchoring: every this many frames (0: off) the refitter (dlib's shape predictor in the
+  // face box) fits the frame; points farther than refit_tolerance IODs from it move onto it, but
+  // points matched with confidence >= refit_confident only when farther than refit_far_tolerance
+  // (refit_confident > 1: no such exemption). Measured trade-off (bench/README.md): on real video
+  // re-anchoring is what keeps jaw and mouth locked (cap12: 22 % -> 2.2 % NME vs dlib); on
+  // generated faces, where dlib itself errs by 3-7 % IOD, it imports dlib's error: use
+  // refit_every = 0 there.
+  int refit_every = 2;
+  double refit_tolerance = 0.04;
+  double refit_confident = 1.01;
+  double refit_far_tolerance = 0.1;
+  int64_t max_frames = -1;  // stop after this many frames (-1: whole source)
+  void Check() const;       // throws expcap::Error naming the bad field
+};
+
+struct TrackVideoStats {
+  int64_t frames = 0;          // frames read
+  int64_t tracked = 0;         // frames with success = true
+  int64_t lost = 0;            // frames with success = false
+  int64_t reacquisitions = 0;  // times a lost face was found again
+  int64_t redetections = 0;    // re-detector calls
+  int64_t segment_lost = 0;    // frames the segmentation declared lost
+  int64_t refits = 0;          // refitter calls
+  int64_t refit_moved = 0;     // points moved by re-anchoring, total
+  bool segmentation_used = false;
+  double track_ms = 0, segment_ms = 0, redetect_ms = 0, refit_ms = 0;  // wall time per stage, total, ms
+};
+
+// Finds the face's 59 points in a frame (8-bit BGR), or nullopt: the re-detector (normally
+// FaceLandmarkDetector::DetectLargest), kept abstract so the tracker does not depend on it.
+using Redetector = std::function<std::optional<landmarks::Shape>(const cv::Mat& bgr)>;
+// Fits the face's 59 points in a frame given the current estimate (normally dlib's shape predictor
+// in DlibBoxFromShape(current)), or nullopt.
+using Refitter = std::function<std::optional<landmarks::Shape>(const cv::Mat& bgr,
+                                                               const landmarks::Shape& current)>;
+// Called for every frame with its record, in order (for an overlay video, a live view...).
+using FrameObserver =
+    std::function<void(const capture::Frame& frame, const landmarks::FrameRecord& record)>;
+
+// Tracks `source` from `first_shape_in_image` (the first frame's points; if nullopt, `redetect`
+// finds them, and no face is an Error naming the video). Throws expcap::Error for bad initial
+// points, a source failure, or no frame at all. Progress: frames done of the container's count.
+// The result's metadata has source, fps and size; the caller fills generator and settings.
+landmarks::ShapeSequence TrackVideo(capture::FrameSource& source,
+                                    const std::optional<landmarks::Shape>& first_shape_in_image,
+                                    const Redetector& redetect, const TrackVideoOptions& options,
+                                    const FrameObserver& observer = {}, ProgressFn progress = {},
+                                    TrackVideoStats* stats = nullptr, const Refitter& refit = {});
+
+}  // namespace expcap::tracking

@@ -1,0 +1,506 @@
+#include "expcap/tracking/block_matcher.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Dense>
+
+#include "expcap/base/error.h"
+
+namespace expcap::tracking {
+namespace {
+
+constexpr std::pair<MatchCost, std::string_view> kCostNames[] = {
+    {MatchCost::kSad, "sad"}, {MatchCost::kSsd, "ssd"}, {MatchCost::kZncc, "zncc"}};
+constexpr std::pair<SearchStrategy, std::string_view> kStrategyNames[] = {
+    {SearchStrategy::kFull, "full"},
+    {SearchStrategy::kDiamond, "diamond"},
+    {SearchStrategy::kPyramid, "pyramid"}};
+constexpr std::pair<Subpixel, std::string_view> kSubpixelNames[] = {
+    {Subpixel::kNone, "none"}, {Subpixel::kParabola, "parabola"}, {Subpixel::kLeastSquares, "lsq"}};
+
+template <typename E, size_t N>
+std::string_view NameOf(const std::pair<E, std::string_view> (&table)[N], E value) {
+  for (const auto& [v, name] : table) {
+    if (v == value) return name;
+  }
+  return "?";
+}
+
+template <typename E, size_t N>
+std::optional<E> FromName(const std::pair<E, std::string_view> (&table)[N],
+                          std::string_view name) {
+  for (const auto& [v, n] : table) {
+    if (n == name) return v;
+  }
+  return std::nullopt;
+}
+
+// Template statistics that every offset reuses: zero-mean copy and its norm (for ZNCC).
+struct TemplateStats {
+  std::vector<float> zero_mean;  // (t - mean) * weight
+  double norm = 0.0;
+  double count = 0.0;  // sum of weights
+};
+
+TemplateStats StatsOf(const Patch& t) {
+  TemplateStats s;
+  const bool weighted = !t.weight.empty();
+  double mean = 0.0, n = 0.0;
+  for (size_t i = 0; i < t.px.size(); ++i) {
+    const double w = weighted ? t.weight[i] : 1.0;
+    mean += w * t.px[i];
+    n += w;
+  }
+  mean /= std::max(n, 1.0);
+  s.zero_mean.resize(t.px.size());
+  double sq = 0.0;
+  for (size_t i = 0; i < t.px.size(); ++i) {
+    const double w = weighted ? t.weight[i] : 1.0;
+    s.zero_mean[i] = static_cast<float>(w * (t.px[i] - mean));
+    sq += static_cast<double>(s.zero_mean[i]) * s.zero_mean[i];
+  }
+  s.norm = std::sqrt(sq);
+  s.count = n;
+  return s;
+}
+
+// Evaluates the cost of placing the template at integer offsets of one window, caching results
+// so that descent strategies and the parabola fit never compute an offset twice.
+class CostSurface {
+ public:
+  CostSurface(const Patch& templ, const Patch& window, MatchCost cost)
+      : t_(templ), w_(window), cost_(cost), radius_((window.size - templ.size) / 2),
+        side_(2 * radius_ + 1),
+        cache_(static_cast<size_t>(side_ * side_), std::numeric_limits<double>::quiet_NaN()),
+        ncc_(cache_.size(), 0.0) {
+    stats_ = StatsOf(t_);
+  }
+
+  int radius() const { return radius_; }
+  int evaluations() const { return evaluations_; }
+  bool Inside(int dx, int dy) const {
+    return std::abs(dx) <= radius_ && std::abs(dy) <= radius_;
+  }
+
+  double Cost(int dx, int dy) {
+    const size_t k = Index(dx, dy);
+    if (std::isnan(cache_[k])) Evaluate(dx, dy, k);
+    return cache_[k];
+  }
+  double NccAt(int dx, int dy) {
+    Cost(dx, dy);
+    const size_t k = Index(dx, dy);
+    if (cost_ != MatchCost::kZncc) ncc_[k] = ComputeNcc(dx, dy);
+    return ncc_[k];
+  }
+
+ private:
+  size_t Index(int dx, int dy) const {
+    return static_cast<size_t>((dy + radius_) * side_ + (dx + radius_));
+  }
+
+  void Evaluate(int dx, int dy, size_t k) {
+    ++evaluations_;
+    const int b = t_.size;
+    const int x0 = radius_ + dx, y0 = radius_ + dy;
+    const float* tp = t_.px.data();
+    const bool weighted = !t_.weight.empty();
+    const float* mp = weighted ? t_.weight.data() : nullptr;
+    if (cost_ == MatchCost::kZncc) {
+      const float* tz = stats_.zero_mean.data();
+      float sw = 0.f, sww = 0.f, swt = 0.f;
+      for (int y = 0; y < b; ++y) {
+        const float* wr = w_.px.data() + static_cast<size_t>((y0 + y) * w_.size + x0);
+        const float* tr = tz + static_cast<size_t>(y * b);
+        if (weighted) {
+          const float* mr = mp + static_cast<size_t>(y * b);
+#pragma omp simd reduction(+ : sw, sww, swt)
+          for (int x = 0; x < b; ++x) {
+            const float wm = wr[x] * mr[x];
+            sw += wm;
+            sww += wm * wr[x];
+            swt += wr[x] * tr[x];
+          }
+        } else {
+#pragma omp simd reduction(+ : sw, sww, swt)
+          for (int x = 0; x < b; ++x) {
+            sw += wr[x];
+            sww += wr[x] * wr[x];
+            swt += wr[x] * tr[x];
+          }
+        }
+      }
+      const double n = std::max(stats_.count, 1.0);
+      const double var = static_cast<double>(sww) - static_cast<double>(sw) * sw / n;
+      const double denom = std::sqrt(std::max(var, 0.0)) * stats_.norm;
+      const double ncc = denom > 1e-6 ? swt / denom : 0.0;
+      ncc_[k] = ncc;
+      cache_[k] = 1.0 - ncc;
+      return;
+    }
+    float acc = 0.f;
+    for (int y = 0; y < b; ++y) {
+      const float* wr = w_.px.data() + static_cast<size_t>((y0 + y) * w_.size + x0);
+      const float* tr = tp + static_cast<size_t>(y * b);
+      if (weighted) {
+        const float* mr = mp + static_cast<size_t>(y * b);
+        if (cost_ == MatchCost::kSad) {
+#pragma omp simd reduction(+ : acc)
+          for (int x = 0; x < b; ++x) acc += mr[x] * std::fabs(wr[x] - tr[x]);
+        } else {
+#pragma omp simd reduction(+ : acc)
+          for (int x = 0; x < b; ++x) acc += mr[x] * (wr[x] - tr[x]) * (wr[x] - tr[x]);
+        }
+      } else if (cost_ == MatchCost::kSad) {
+#pragma omp simd reduction(+ : acc)
+        for (int x = 0; x < b; ++x) acc += std::fabs(wr[x] - tr[x]);
+      } else {
+#pragma omp simd reduction(+ : acc)
+        for (int x = 0; x < b; ++x) acc += (wr[x] - tr[x]) * (wr[x] - tr[x]);
+      }
+    }
+    cache_[k] = acc / std::max(stats_.count, 1.0);
+  }
+
+  double ComputeNcc(int dx, int dy) const {
+    Patch sub;
+    sub.size = t_.size;
+    sub.weight = t_.weight;
+    sub.px.resize(t_.px.size());
+    for (int y = 0; y < t_.size; ++y) {
+      for (int x = 0; x < t_.size; ++x) {
+        sub.px[static_cast<size_t>(y * t_.size + x)] = w_.at(radius_ + dx + x, radius_ + dy + y);
+      }
+    }
+    return Ncc(t_, sub);
+  }
+
+  const Patch& t_;
+  const Patch& w_;
+  MatchCost cost_;
+  int radius_;
+  int side_;
+  std::vector<double> cache_;
+  std::vector<double> ncc_;
+  TemplateStats stats_;
+  int evaluations_ = 0;
+};
+
+Eigen::Vector2i FullSearch(CostSurface& s, Eigen::Vector2i lo, Eigen::Vector2i hi) {
+  Eigen::Vector2i best = lo;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (int dy = lo.y(); dy <= hi.y(); ++dy) {
+    for (int dx = lo.x(); dx <= hi.x(); ++dx) {
+      const double c = s.Cost(dx, dy);
+      // Ties go to the smaller displacement: a flat block should not wander.
+      if (c < best_cost ||
+          (c == best_cost && dx * dx + dy * dy < best.squaredNorm())) {
+        best_cost = c;
+        best = {dx, dy};
+      }
+    }
+  }
+  return best;
+}
+
+// Large diamond steps until the centre is best, then one small diamond step (Zhu & Ma, "A new
+// diamond search algorithm for fast block-matching motion estimation", 2000).
+Eigen::Vector2i DiamondSearch(CostSurface& s, Eigen::Vector2i start) {
+  static const int kLarge[8][2] = {{2, 0}, {-2, 0}, {0, 2}, {0, -2}, {1, 1}, {1, -1}, {-1, 1}, {-1, -1}};
+  static const int kSmall[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+  Eigen::Vector2i c = start;
+  if (!s.Inside(c.x(), c.y())) c.setZero();
+  // Also consider zero motion: the better of prediction and no motion seeds the descent.
+  if (s.Cost(0, 0) < s.Cost(c.x(), c.y())) c.setZero();
+  const int max_steps = 4 * s.radius() + 4;
+  for (int step = 0; step < max_steps; ++step) {
+    Eigen::Vector2i best = c;
+    double best_cost = s.Cost(c.x(), c.y());
+    for (const auto& d : kLarge) {
+      const int x = c.x() + d[0], y = c.y() + d[1];
+      if (!s.Inside(x, y)) continue;
+      const double cost = s.Cost(x, y);
+      if (cost < best_cost) {
+        best_cost = cost;
+        best = {x, y};
+      }
+    }
+    if (best == c) break;
+    c = best;
+  }
+  Eigen::Vector2i best = c;
+  double best_cost = s.Cost(c.x(), c.y());
+  for (const auto& d : kSmall) {
+    const int x = c.x() + d[0], y = c.y() + d[1];
+    if (!s.Inside(x, y)) continue;
+    const double cost = s.Cost(x, y);
+    if (cost < best_cost) {
+      best_cost = cost;
+      best = {x, y};
+    }
+  }
+  return best;
+}
+
+// Vertex of the parabola through (-1, cm), (0, c0), (1, cp); 0 if not a minimum.
+double ParabolaVertex(double cm, double c0, double cp) {
+  const double denom = cm - 2.0 * c0 + cp;
+  if (!(denom > 1e-12)) return 0.0;
+  return std::clamp(0.5 * (cm - cp) / denom, -0.5, 0.5);
+}
+
+Eigen::Vector2d ParabolaRefine(CostSurface& s, Eigen::Vector2i best) {
+  Eigen::Vector2d sub = Eigen::Vector2d::Zero();
+  const int x = best.x(), y = best.y();
+  const double c0 = s.Cost(x, y);
+  if (s.Inside(x - 1, y) && s.Inside(x + 1, y)) {
+    sub.x() = ParabolaVertex(s.Cost(x - 1, y), c0, s.Cost(x + 1, y));
+  }
+  if (s.Inside(x, y - 1) && s.Inside(x, y + 1)) {
+    sub.y() = ParabolaVertex(s.Cost(x, y - 1), c0, s.Cost(x, y + 1));
+  }
+  return sub;
+}
+
+// Least-squares alignment with gain and bias: minimises
+// sum_uv (W(u + R + d) - g T(u) - b)^2 over the translation d, the gain g and the bias b,
+// starting from the integer optimum (Lucas & Kanade 1981; with the template's gradient standing in
+// for the window's, as in Hager & Belhumeur 1998, so the 4x4 normal matrix is computed once).
+// W is interpolated bilinearly. Returns the sub-pixel correction to add to `best`, or the
+// parabola estimate if the iteration leaves +-1 px (an ambiguous or flat block).
+Eigen::Vector2d LeastSquaresRefine(const Patch& templ, const Patch& window, CostSurface& s,
+                                   Eigen::Vector2i best) {
+  const int b = templ.size;
+  const int n = b * b;
+  const double r = s.radius();
+  thread_local std::vector<Eigen::Vector4f> jac;
+  jac.resize(static_cast<size_t>(n));
+  Eigen::Matrix4d h = Eigen::Matrix4d::Zero();
+  for (int v = 0; v < b; ++v) {
+    for (int u = 0; u < b; ++u) {
+      const int ul = std::max(u - 1, 0), ur = std::min(u + 1, b - 1);
+      const int vu = std::max(v - 1, 0), vd = std::min(v + 1, b - 1);
+      const float gx = (templ.at(ur, v) - templ.at(ul, v)) / static_cast<float>(ur - ul);
+      const float gy = (templ.at(u, vd) - templ.at(u, vu)) / static_cast<float>(vd - vu);
+      const float m = templ.weight.empty() ? 1.f : templ.weight[static_cast<size_t>(v * b + u)];
+      const Eigen::Vector4f j = m * Eigen::Vector4f(gx, gy, -templ.at(u, v), -1.f);
+      jac[static_cast<size_t>(v * b + u)] = j;
+      h.noalias() += (j * j.transpose()).cast<double>();
+    }
+  }
+  const Eigen::LDLT<Eigen::Matrix4d> solver(h);
+  if (solver.info() != Eigen::Success) return ParabolaRefine(s, best);
+  Eigen::Vector2d d(best.x(), best.y());
+  double gain = 1.0, bias = 0.0;
+  const int ws = window.size;
+  for (int iter = 0; iter < 10; ++iter) {
+    const double x0 = r + d.x(), y0 = r + d.y();
+    const int ix = static_cast<int>(std::floor(x0)), iy = static_cast<int>(std::floor(y0));
+    if (ix < 0 || iy < 0 || ix + b >= ws || iy + b >= ws) break;  // would leave the window
+    const float fx = static_cast<float>(x0 - ix), fy = static_cast<float>(y0 - iy);
+    Eigen::Vector4d jtr = Eigen::Vector4d::Zero();
+    for (int v = 0; v < b; ++v) {
+      const float* row0 = window.px.data() + static_cast<size_t>((iy + v) * ws + ix);
+      const float* row1 = row0 + ws;
+      Eigen::Vector4f acc = Eigen::Vector4f::Zero();
+      for (int u = 0; u < b; ++u) {
+        const float top = row0[u] + fx * (row0[u + 1] - row0[u]);
+        const float bot = row1[u] + fx * (row1[u + 1] - row1[u]);
+        const float w = top + fy * (bot - top);
+        const float res = w - static_cast<float>(gain) * templ.px[static_cast<size_t>(v * b + u)] -
+                          static_cast<float>(bias);
+        acc += jac[static_cast<size_t>(v * b + u)] * res;
+      }
+      jtr += acc.cast<double>();
+    }
+    const Eigen::Vector4d step = solver.solve(-jtr);
+    if (!step.allFinite()) break;
+    // The translation columns used the template gradient; the window's is gain times it.
+    const Eigen::Vector2d dd = step.head<2>() / std::max(gain, 0.1);
+    d += dd;
+    gain += step(2);
+    bias += step(3);
+    if (dd.norm() < 1e-3) break;
+  }
+  const Eigen::Vector2d correction = d - Eigen::Vector2d(best.x(), best.y());
+  if (!correction.allFinite() || correction.cwiseAbs().maxCoeff() > 1.0) {
+    return ParabolaRefine(s, best);
+  }
+  return correction;
+}
+
+MatchResult Finish(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
+                   CostSurface& surface, Eigen::Vector2i best) {
+  MatchResult result;
+  result.cost = surface.Cost(best.x(), best.y());
+  result.ncc = surface.NccAt(best.x(), best.y());
+  Eigen::Vector2d sub = Eigen::Vector2d::Zero();
+  if (options.subpixel == Subpixel::kParabola) {
+    sub = ParabolaRefine(surface, best);
+  } else if (options.subpixel == Subpixel::kLeastSquares) {
+    sub = LeastSquaresRefine(templ, window, surface, best);
+  }
+  result.offset = Eigen::Vector2d(best.x(), best.y()) + sub;
+  result.evaluations = surface.evaluations();
+  return result;
+}
+
+}  // namespace
+
+std::string_view MatchCostName(MatchCost c) { return NameOf(kCostNames, c); }
+std::string_view SearchStrategyName(SearchStrategy s) { return NameOf(kStrategyNames, s); }
+std::string_view SubpixelName(Subpixel s) { return NameOf(kSubpixelNames, s); }
+std::optional<MatchCost> MatchCostFromName(std::string_view n) { return FromName(kCostNames, n); }
+std::optional<SearchStrategy> SearchStrategyFromName(std::string_view n) {
+  return FromName(kStrategyNames, n);
+}
+std::optional<Subpixel> SubpixelFromName(std::string_view n) {
+  return FromName(kSubpixelNames, n);
+}
+
+void BlockMatchOptions::Check() const {
+  Require(block >= 5 && block <= 101 && block % 2 == 1,
+          "block size must be odd and in [5, 101], got " + std::to_string(block));
+  Require(search >= 1 && search <= 64,
+          "search range must be in [1, 64] pixels, got " + std::to_string(search));
+}
+
+int HalfBlock(const BlockMatchOptions& o) { return (o.block / 2) | 1; }
+int HalfWindow(const BlockMatchOptions& o) { return HalfBlock(o) + 2 * ((o.search + 1) / 2); }
+
+double SamplePatch(const cv::Mat& gray, const landmarks::Affine2d& image_from_patch, int size,
+                   Patch* out) {
+  CV_Assert(gray.type() == CV_8UC1);
+  out->size = size;
+  out->px.resize(static_cast<size_t>(size * size));
+  const double a = image_from_patch(0, 0), bb = image_from_patch(0, 1), c = image_from_patch(0, 2);
+  const double d = image_from_patch(1, 0), e = image_from_patch(1, 1), f = image_from_patch(1, 2);
+  const double max_x = gray.cols - 1, max_y = gray.rows - 1;
+  const size_t step = gray.step[0];
+  const uint8_t* base = gray.ptr<uint8_t>(0);
+  // The patch is a parallelogram: it is inside the image iff its four corners are.
+  const double s1 = size - 1;
+  bool inside = true;
+  for (const auto& [u, v] : {std::pair{0.0, 0.0}, {s1, 0.0}, {0.0, s1}, {s1, s1}}) {
+    const double x = a * u + bb * v + c, y = d * u + e * v + f;
+    if (!(x >= 0 && y >= 0 && x < max_x && y < max_y)) inside = false;
+  }
+  int outside = 0;
+  float* dst = out->px.data();
+  for (int v = 0; v < size; ++v) {
+    double x = bb * v + c, y = e * v + f;
+    for (int u = 0; u < size; ++u, x += a, y += d) {
+      double xs = x, ys = y;
+      if (!inside) {
+        if (!(xs >= 0 && xs <= max_x && ys >= 0 && ys <= max_y)) ++outside;
+        xs = std::isfinite(xs) ? std::clamp(xs, 0.0, max_x) : 0.0;
+        ys = std::isfinite(ys) ? std::clamp(ys, 0.0, max_y) : 0.0;
+      }
+      const int x0 = std::min(static_cast<int>(xs), gray.cols - 2 < 0 ? 0 : gray.cols - 2);
+      const int y0 = std::min(static_cast<int>(ys), gray.rows - 2 < 0 ? 0 : gray.rows - 2);
+      const float fx = static_cast<float>(xs - x0), fy = static_cast<float>(ys - y0);
+      const uint8_t* p = base + static_cast<size_t>(y0) * step + x0;
+      const int dx1 = gray.cols > 1 ? 1 : 0;
+      const size_t dy1 = gray.rows > 1 ? step : 0;
+      const float top = p[0] + fx * (p[dx1] - p[0]);
+      const float bot = p[dy1] + fx * (p[dy1 + dx1] - p[dy1]);
+      *dst++ = top + fy * (bot - top);
+    }
+  }
+  return static_cast<double>(outside) / (size * size);
+}
+
+landmarks::Affine2d PatchToImage(const landmarks::Affine2d& image_from_frame,
+                                 const Eigen::Vector2d& center, int size, double step) {
+  // frame point = center + step * (u - (size-1)/2, v - (size-1)/2)
+  landmarks::Affine2d frame_from_patch = landmarks::Affine2d::Zero();
+  frame_from_patch(0, 0) = step;
+  frame_from_patch(1, 1) = step;
+  frame_from_patch.col(2) = center - Eigen::Vector2d::Constant(step * (size - 1) / 2.0);
+  return landmarks::Compose(image_from_frame, frame_from_patch);
+}
+
+double Ncc(const Patch& a, const Patch& b) {
+  CV_Assert(a.size == b.size);
+  const size_t n = a.px.size();
+  const std::vector<float>& weight = !a.weight.empty() ? a.weight : b.weight;
+  const auto w = [&](size_t i) { return weight.empty() ? 1.0 : static_cast<double>(weight[i]); };
+  double ma = 0, mb = 0, count = 0;
+  for (size_t i = 0; i < n; ++i) {
+    ma += w(i) * a.px[i];
+    mb += w(i) * b.px[i];
+    count += w(i);
+  }
+  if (count <= 0) return 0.0;
+  ma /= count;
+  mb /= count;
+  double sab = 0, saa = 0, sbb = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double da = a.px[i] - ma, db = b.px[i] - mb;
+    sab += w(i) * da * db;
+    saa += w(i) * da * da;
+    sbb += w(i) * db * db;
+  }
+  const double denom = std::sqrt(saa * sbb);
+  return denom > 1e-6 ? sab / denom : 0.0;
+}
+
+MatchResult MatchBlock(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
+                       Eigen::Vector2i start, const Patch* templ_half, const Patch* window_half) {
+  CV_Assert(templ.size == options.block && window.size == options.window());
+  CostSurface surface(templ, window, options.cost);
+  const int r = surface.radius();
+  Eigen::Vector2i best;
+  int extra_evaluations = 0;
+  switch (options.strategy) {
+    case SearchStrategy::kFull:
+      best = FullSearch(surface, {-r, -r}, {r, r});
+      break;
+    case SearchStrategy::kDiamond:
+      best = DiamondSearch(surface, start);
+      break;
+    case SearchStrategy::kPyramid: {
+      CV_Assert(templ_half && window_half && templ_half->size == HalfBlock(options) &&
+                window_half->size == HalfWindow(options));
+      CostSurface coarse(*templ_half, *window_half, options.cost);
+      const int hr = coarse.radius();
+      const Eigen::Vector2i c = FullSearch(coarse, {-hr, -hr}, {hr, hr});
+      extra_evaluations = coarse.evaluations();
+      const Eigen::Vector2i centre = (2 * c).cwiseMax(-r).cwiseMin(r);
+      best = FullSearch(surface, (centre.array() - 2).max(-r).matrix(),
+                        (centre.array() + 2).min(r).matrix());
+      break;
+    }
+  }
+  MatchResult result = Finish(templ, window, options, surface, best);
+  result.evaluations += extra_evaluations;
+  return result;
+}
+
+Eigen::Vector2d RefineOffset(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
+                             Eigen::Vector2i best) {
+  CV_Assert(window.size >= templ.size && (window.size - templ.size) % 2 == 0);
+  CostSurface surface(templ, window, options.cost);
+  Eigen::Vector2d sub = Eigen::Vector2d::Zero();
+  if (options.subpixel == Subpixel::kParabola) {
+    sub = ParabolaRefine(surface, best);
+  } else if (options.subpixel == Subpixel::kLeastSquares) {
+    sub = LeastSquaresRefine(templ, window, surface, best);
+  }
+  return Eigen::Vector2d(best.x(), best.y()) + sub;
+}
+
+MatchResult MatchBlockNear(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
+                           Eigen::Vector2i centre, int radius) {
+  CV_Assert(window.size >= templ.size && (window.size - templ.size) % 2 == 0 && radius >= 0);
+  CostSurface surface(templ, window, options.cost);
+  const int r = surface.radius();
+  const Eigen::Vector2i c = centre.cwiseMax(-r).cwiseMin(r);
+  const Eigen::Vector2i best = FullSearch(surface, (c.array() - radius).max(-r).matrix(),
+                                          (c.array() + radius).min(r).matrix());
+  return Finish(templ, window, options, surface, best);
+}
+
+}  // namespace expcap::tracking

@@ -1,0 +1,444 @@
+#include "expcap/tracking/block_tracker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "expcap/base/error.h"
+
+namespace expcap::tracking {
+namespace {
+
+using landmarks::Affine2d;
+using landmarks::kNumPoints;
+
+constexpr std::array<int, 2> kReference = {landmarks::kInnerEyeCornerLeft,
+                                           landmarks::kInnerEyeCornerRight};
+
+bool IsReference(int i) { return i == kReference[0] || i == kReference[1]; }
+
+Eigen::Vector2i RoundVec(const Eigen::Vector2d& v) {
+  return {static_cast<int>(std::lround(v.x())), static_cast<int>(std::lround(v.y()))};
+}
+
+// Part of each point, computed once from the scheme.
+const std::array<landmarks::Part, kNumPoints>& PartOfPoint() {
+  static const std::array<landmarks::Part, kNumPoints> table = [] {
+    std::array<landmarks::Part, kNumPoints> t{};
+    for (const auto& info : landmarks::Points()) t[static_cast<size_t>(info.index)] = info.part;
+    return t;
+  }();
+  return table;
+}
+
+// The face outline in the first frame (image px): the jaw contour, closed by a line 0.35 IOD
+// above the brows (forehead), so that contour blocks can be masked to face pixels.
+std::vector<cv::Point2f> FaceOutline(const landmarks::Shape& s) {
+  const Eigen::Vector2d eye = s[landmarks::kOuterEyeCornerRight] - s[landmarks::kOuterEyeCornerLeft];
+  const double iod = eye.norm();
+  const Eigen::Vector2d up = Eigen::Vector2d(eye.y(), -eye.x()) / std::max(iod, 1e-9);
+  std::vector<cv::Point2f> poly;
+  for (int i : landmarks::PartPoints(landmarks::Part::kJaw)) {
+    poly.emplace_back(static_cast<float>(s[i].x()), static_cast<float>(s[i].y()));
+  }
+  for (landmarks::Part part : {landmarks::Part::kBrowRight, landmarks::Part::kBrowLeft}) {
+    const auto idx = landmarks::PartPoints(part);
+    for (auto it = idx.rbegin(); it != idx.rend(); ++it) {
+      const Eigen::Vector2d p = s[*it] + 0.35 * iod * up;
+      poly.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+    }
+  }
+  return poly;
+}
+
+// Template weights: 1 for samples inside the face outline (or within 1.5 px of it), else 0.
+// Falls back to all ones when too little of the block is face (weights then would not decide).
+std::vector<float> FaceWeights(const std::vector<cv::Point2f>& outline, const Eigen::Vector2d& centre,
+                               int size, double step) {
+  std::vector<float> w(static_cast<size_t>(size * size), 1.f);
+  const double h = step * (size - 1) / 2.0;
+  int inside = 0;
+  for (int v = 0; v < size; ++v) {
+    for (int u = 0; u < size; ++u) {
+      const cv::Point2f q(static_cast<float>(centre.x() - h + step * u),
+                          static_cast<float>(centre.y() - h + step * v));
+      const bool in = cv::pointPolygonTest(outline, q, true) >= -1.5;
+      w[static_cast<size_t>(v * size + u)] = in ? 1.f : 0.f;
+      inside += in ? 1 : 0;
+    }
+  }
+  if (inside == size * size || inside < size * size * 3 / 10) return {};
+  return w;
+}
+
+}  // namespace
+
+void BlockTrackerOptions::Check() const {
+  match.Check();
+  Require(reference_search >= 1 && reference_search <= 64,
+          "reference search range must be in [1, 64] pixels, got " +
+              std::to_string(reference_search));
+  Require(anchor_radius >= 0 && anchor_radius <= match.search,
+          "anchor radius must be in [0, search], got " + std::to_string(anchor_radius));
+  Require(anchor_min_ncc >= -1 && anchor_min_ncc <= 1.0,
+          "anchor_min_ncc must be in [-1, 1], got " + std::to_string(anchor_min_ncc));
+  Require(min_point_ncc >= -1 && min_point_ncc <= 1.0,
+          "min_point_ncc must be in [-1, 1], got " + std::to_string(min_point_ncc));
+  Require(lost_mean_ncc >= -1 && lost_mean_ncc <= 1.0,
+          "lost_mean_ncc must be in [-1, 1], got " + std::to_string(lost_mean_ncc));
+  Require(lost_first_ncc >= -1 && lost_first_ncc <= 1.0,
+          "lost_first_ncc must be in [-1, 1], got " + std::to_string(lost_first_ncc));
+  Require(lost_reference_ncc >= -1 && lost_reference_ncc <= 1.0,
+          "lost_reference_ncc must be in [-1, 1], got " + std::to_string(lost_reference_ncc));
+  Require(part_tolerance > 0 && loose_part_tolerance > 0,
+          "part tolerances must be > 0, got " + std::to_string(part_tolerance) + " and " +
+              std::to_string(loose_part_tolerance));
+  Require(max_outside > 0 && max_outside <= 1.0,
+          "max_outside must be in (0, 1], got " + std::to_string(max_outside));
+  Require(max_scale_change > 0, "max_scale_change must be > 0, got " +
+                                    std::to_string(max_scale_change));
+}
+
+Affine2d SimilarityFromTwoPoints(const Eigen::Vector2d& a_now, const Eigen::Vector2d& b_now,
+                                 const Eigen::Vector2d& a_ref, const Eigen::Vector2d& b_ref,
+                                 bool with_scale) {
+  const Eigen::Vector2d v_now = b_now - a_now, v_ref = b_ref - a_ref;
+  const double angle = std::atan2(v_ref.y(), v_ref.x()) - std::atan2(v_now.y(), v_now.x());
+  const double scale = with_scale && v_now.norm() > 1e-9 ? v_ref.norm() / v_now.norm() : 1.0;
+  Eigen::Matrix2d r;
+  r << std::cos(angle), -std::sin(angle), std::sin(angle), std::cos(angle);
+  r *= scale;
+  const Eigen::Vector2d m_now = 0.5 * (a_now + b_now), m_ref = 0.5 * (a_ref + b_ref);
+  Affine2d t;
+  t.leftCols<2>() = r;
+  t.col(2) = m_ref - r * m_now;
+  return t;
+}
+
+BlockTracker::BlockTracker(const BlockTrackerOptions& options) : options_(options) {
+  options_.Check();
+}
+
+cv::Mat BlockTracker::ToGray(const cv::Mat& frame) const {
+  Require(!frame.empty(), "tracker: empty frame");
+  if (frame.type() == CV_8UC1) return frame;
+  Require(frame.type() == CV_8UC3, "tracker: frames must be 8-bit BGR or gray");
+  cv::Mat gray;
+  cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
+  return gray;
+}
+
+void BlockTracker::Start(const cv::Mat& frame, const landmarks::Shape& shape_in_image) {
+  const cv::Mat gray = ToGray(frame);
+  size_ = gray.size();
+  for (int i = 0; i < kNumPoints; ++i) {
+    const Eigen::Vector2d& p = shape_in_image[i];
+    Require(std::isfinite(p.x()) && std::isfinite(p.y()),
+            "initial points: point " + std::to_string(i) + " (" +
+                std::string(landmarks::Point(i).name) + ") is not a finite number");
+    Require(p.x() >= 0 && p.y() >= 0 && p.x() <= size_.width - 1 && p.y() <= size_.height - 1,
+            "initial points: point " + std::to_string(i) + " (" +
+                std::string(landmarks::Point(i).name) + ") at (" + std::to_string(p.x()) + ", " +
+                std::to_string(p.y()) + ") is outside the " + std::to_string(size_.width) + "x" +
+                std::to_string(size_.height) + " frame");
+  }
+  first_reference_distance_ = (shape_in_image[kReference[0]] - shape_in_image[kReference[1]]).norm();
+  Require(first_reference_distance_ > 2.0,
+          "initial points: the inner eye corners (points 38 and 41) are " +
+              std::to_string(first_reference_distance_) + " px apart; they must be distinct");
+  first_shape_ = shape_in_image;
+  last_shape_ = shape_in_image;
+  image_from_stab_ = landmarks::IdentityAffine();
+  points_.assign(kNumPoints, PointState{});
+  const BlockMatchOptions& m = options_.match;
+  const bool pyramid = m.strategy == SearchStrategy::kPyramid;
+  const std::vector<cv::Point2f> outline = FaceOutline(shape_in_image);
+  for (int i = 0; i < kNumPoints; ++i) {
+    PointState& p = points_[static_cast<size_t>(i)];
+    p.in_stab = shape_in_image[i];
+    SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, m.block), m.block, &p.first);
+    if (options_.mask_background) p.first.weight = FaceWeights(outline, p.in_stab, m.block, 1.0);
+    if (pyramid) {
+      SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, HalfBlock(m), 2.0), HalfBlock(m),
+                  &p.first_half);
+      if (options_.mask_background) {
+        p.first_half.weight = FaceWeights(outline, p.in_stab, HalfBlock(m), 2.0);
+      }
+    }
+    p.prev = p.first;
+    p.prev_half = p.first_half;
+  }
+  for (size_t j = 0; j < 2; ++j) {
+    reference_in_image_[j] = shape_in_image[kReference[j]];
+    reference_velocity_[j].setZero();
+  }
+  last_confidence_.fill(1.0);
+  started_ = true;
+  lost_ = false;
+}
+
+BlockTracker::PointMatch BlockTracker::MatchPoint(const cv::Mat& gray, PointState& p,
+                                                  const Affine2d& image_from_frame,
+                                                  const Eigen::Vector2d& centre_in_frame,
+                                                  int search) {
+  BlockMatchOptions m = options_.match;
+  m.search = search;
+  thread_local Patch window, window_half;
+  PointMatch out;
+  out.outside = SamplePatch(gray, PatchToImage(image_from_frame, centre_in_frame, m.window()),
+                            m.window(), &window);
+  const bool pyramid = m.strategy == SearchStrategy::kPyramid;
+  if (pyramid) {
+    SamplePatch(gray, PatchToImage(image_from_frame, centre_in_frame, HalfWindow(m), 2.0),
+                HalfWindow(m), &window_half);
+  }
+  const Eigen::Vector2i start = RoundVec(p.velocity);
+  // Integer searches with both templates; only the winner is refined to sub-pixel.
+  BlockMatchOptions integer = m;
+  integer.subpixel = Subpixel::kNone;
+  const MatchResult by_prev = MatchBlock(p.prev, window, integer, start,
+                                         pyramid ? &p.prev_half : nullptr,
+                                         pyramid ? &window_half : nullptr);
+  const MatchResult by_first =
+      MatchBlockNear(p.first, window, integer, RoundVec(by_prev.offset), options_.anchor_radius);
+  const bool anchored = by_first.ncc >= options_.anchor_min_ncc;
+  const MatchResult& chosen = anchored ? by_first : by_prev;
+  out.position = centre_in_frame + RefineOffset(anchored ? p.first : p.prev, window, m,
+                                                RoundVec(chosen.offset));
+  out.ncc = chosen.ncc;
+  out.anchored = anchored;
+  out.first_ncc = by_first.ncc;
+  out.evaluations = by_prev.evaluations + by_first.evaluations;
+  return out;
+}
+
+void BlockTracker::UpdateTemplates(const cv::Mat& gray, const Affine2d& image_from_stab) {
+  const BlockMatchOptions& m = options_.match;
+  const bool pyramid = m.strategy == SearchStrategy::kPyramid;
+  for (PointState& p : points_) {
+    SamplePatch(gray, PatchToImage(image_from_stab, p.in_stab, m.block), m.block, &p.prev);
+    if (pyramid) {
+      SamplePatch(gray, PatchToImage(image_from_stab, p.in_stab, HalfBlock(m), 2.0), HalfBlock(m),
+                  &p.prev_half);
+    }
+  }
+}
+
+TrackStep BlockTracker::Track(const cv::Mat& frame) {
+  if (!started_ || lost_) throw std::logic_error("BlockTracker::Track before Start or when lost");
+  const cv::Mat gray = ToGray(frame);
+  Require(gray.size() == size_, "tracker: frame size changed from " + std::to_string(size_.width) +
+                                    "x" + std::to_string(size_.height) + " to " +
+                                    std::to_string(gray.cols) + "x" + std::to_string(gray.rows));
+  TrackStep step;
+  std::array<double, kNumPoints> ncc{};
+  double sum_first_ncc = 0.0;
+
+  // Step 2: the inner eye corners, matched in the previous frame's stabilised frame (so their
+  // blocks keep the head's rotation), with the previous image motion as the descent start.
+  std::array<Eigen::Vector2d, 2> ref_now;
+  double worst_outside = 0.0;
+  for (size_t j = 0; j < 2; ++j) {
+    PointState& p = points_[static_cast<size_t>(kReference[j])];
+    const Eigen::Vector2d centre = landmarks::Apply(landmarks::Inverse(image_from_stab_),
+                                                    reference_in_image_[j]);
+    const PointMatch r = MatchPoint(gray, p, image_from_stab_, centre, options_.reference_search);
+    ref_now[j] = landmarks::Apply(image_from_stab_, r.position);
+    ncc[static_cast<size_t>(kReference[j])] = r.ncc;
+    sum_first_ncc += r.first_ncc;
+    worst_outside = std::max(worst_outside, r.outside);
+    step.evaluations += r.evaluations;
+  }
+  const Affine2d stab_from_image =
+      SimilarityFromTwoPoints(ref_now[0], ref_now[1], first_shape_[kReference[0]],
+                              first_shape_[kReference[1]], options_.stabilize_scale);
+  const Affine2d image_from_stab = landmarks::Inverse(stab_from_image);
+  const double scale_now =
+      (ref_now[0] - ref_now[1]).norm() / std::max(first_reference_distance_, 1e-9);
+
+  // Step 3: every other point in the stabilised frame.
+  std::vector<Eigen::Vector2d> new_in_stab(kNumPoints);
+  for (int i = 0; i < kNumPoints; ++i) {
+    PointState& p = points_[static_cast<size_t>(i)];
+    if (IsReference(i)) {
+      new_in_stab[static_cast<size_t>(i)] =
+          landmarks::Apply(stab_from_image, ref_now[i == kReference[0] ? 0 : 1]);
+      continue;
+    }
+    const PointMatch r = MatchPoint(gray, p, image_from_stab, p.in_stab, options_.match.search);
+    new_in_stab[static_cast<size_t>(i)] = r.position;
+    ncc[static_cast<size_t>(i)] = r.ncc;
+    sum_first_ncc += r.first_ncc;
+    step.evaluations += r.evaluations;
+  }
+
+  // Part constraint: badly matched points take their part's mean motion of well matched ones.
+  const auto& part_of = PartOfPoint();
+  for (landmarks::Part part : landmarks::kAllParts) {
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    double weight = 0.0;
+    for (int i : landmarks::PartPoints(part)) {
+      const size_t k = static_cast<size_t>(i);
+      if (ncc[k] >= options_.min_point_ncc && !IsReference(i)) {
+        sum += ncc[k] * (new_in_stab[k] - points_[k].in_stab);
+        weight += ncc[k];
+      }
+    }
+    const Eigen::Vector2d mean_motion = weight > 0 ? Eigen::Vector2d(sum / weight)
+                                                   : Eigen::Vector2d::Zero();
+    for (int i : landmarks::PartPoints(part)) {
+      const size_t k = static_cast<size_t>(i);
+      if (ncc[k] < options_.min_point_ncc && !IsReference(i) && part_of[k] == part) {
+        new_in_stab[k] = points_[k].in_stab + mean_motion;
+      }
+    }
+  }
+
+  // Plausibility: a point's displacement from the first frame (stabilised frame) may differ from
+  // its part's median displacement by at most the part's tolerance; farther, the block has slid
+  // along an edge or onto another feature, and the point is pulled back onto that bound.
+  const double iod = std::max(first_shape_.InterOcularDistance(), 1.0);
+  for (landmarks::Part part : landmarks::kAllParts) {
+    const auto idx = landmarks::PartPoints(part);
+    std::vector<double> dx, dy;
+    for (int i : idx) {
+      const Eigen::Vector2d d = new_in_stab[static_cast<size_t>(i)] - first_shape_[i];
+      dx.push_back(d.x());
+      dy.push_back(d.y());
+    }
+    const auto median = [](std::vector<double> v) {
+      std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+      return v[v.size() / 2];
+    };
+    const Eigen::Vector2d med(median(dx), median(dy));
+    const bool loose = part == landmarks::Part::kJaw || part == landmarks::Part::kMouth;
+    const double tol = iod * (loose ? options_.loose_part_tolerance : options_.part_tolerance);
+    for (int i : idx) {
+      const size_t k = static_cast<size_t>(i);
+      if (IsReference(i)) continue;
+      const Eigen::Vector2d off = new_in_stab[k] - first_shape_[i] - med;
+      if (off.norm() > tol) {
+        new_in_stab[k] = first_shape_[i] + med + off * (tol / off.norm());
+        ncc[k] *= 0.5;  // implausible: report low confidence
+      }
+    }
+  }
+
+  double sum_conf = 0.0;
+  for (size_t k = 0; k < kNumPoints; ++k) {
+    step.point_confidence[k] = std::clamp(ncc[k], 0.0, 1.0);
+    sum_conf += step.point_confidence[k];
+  }
+  step.confidence = sum_conf / kNumPoints;
+  double mean_ncc = 0.0;
+  for (double v : ncc) mean_ncc += v;
+  mean_ncc /= kNumPoints;
+
+  const bool lost =
+      mean_ncc < options_.lost_mean_ncc || sum_first_ncc / kNumPoints < options_.lost_first_ncc ||
+      (ncc[static_cast<size_t>(kReference[0])] < options_.lost_reference_ncc &&
+       ncc[static_cast<size_t>(kReference[1])] < options_.lost_reference_ncc) ||
+      worst_outside > options_.max_outside ||
+      std::abs(scale_now - 1.0) > options_.max_scale_change ||
+      std::abs(1.0 / std::max(scale_now, 1e-9) - 1.0) > options_.max_scale_change;
+  if (lost) {
+    lost_ = true;
+    step.success = false;
+    return step;
+  }
+
+  for (int i = 0; i < kNumPoints; ++i) {
+    PointState& p = points_[static_cast<size_t>(i)];
+    const Eigen::Vector2d& now = new_in_stab[static_cast<size_t>(i)];
+    p.velocity = IsReference(i) ? Eigen::Vector2d::Zero() : Eigen::Vector2d(now - p.in_stab);
+    p.in_stab = now;
+    step.shape_in_image[i] = landmarks::Apply(image_from_stab, now);
+  }
+  for (size_t j = 0; j < 2; ++j) {
+    // Reference motion is measured in the previous stabilised frame; keep it there.
+    reference_velocity_[j] = ref_now[j] - reference_in_image_[j];
+    reference_in_image_[j] = ref_now[j];
+    points_[static_cast<size_t>(kReference[j])].velocity =
+        landmarks::Inverse(image_from_stab_).leftCols<2>() * reference_velocity_[j];
+  }
+  image_from_stab_ = image_from_stab;
+  UpdateTemplates(gray, image_from_stab_);
+  last_shape_ = step.shape_in_image;
+  last_confidence_ = step.point_confidence;
+  step.stabilized_from_image = stab_from_image;
+  step.success = true;
+  return step;
+}
+
+int BlockTracker::Correct(const cv::Mat& frame, const landmarks::Shape& fit_in_image,
+                          double tolerance_iod, double confident, double far_tolerance_iod) {
+  if (!started_ || lost_ || !fit_in_image.AllFinite()) return 0;
+  const cv::Mat gray = ToGray(frame);
+  Require(gray.size() == size_, "tracker: frame size changed on correction");
+  const Affine2d stab_from_image = landmarks::Inverse(image_from_stab_);
+  const double iod = first_shape_.InterOcularDistance();
+  const BlockMatchOptions& m = options_.match;
+  const bool pyramid = m.strategy == SearchStrategy::kPyramid;
+  int moved = 0;
+  for (int i = 0; i < kNumPoints; ++i) {
+    if (IsReference(i)) continue;
+    PointState& p = points_[static_cast<size_t>(i)];
+    const Eigen::Vector2d fit = landmarks::Apply(stab_from_image, fit_in_image[i]);
+    const double tol = (last_confidence_[static_cast<size_t>(i)] >= confident ? far_tolerance_iod
+                                                                              : tolerance_iod) *
+                       iod;
+    if ((fit - p.in_stab).norm() <= tol) continue;
+    p.in_stab = fit;
+    p.velocity.setZero();
+    SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, m.block), m.block, &p.prev);
+    if (pyramid) {
+      SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, HalfBlock(m), 2.0), HalfBlock(m),
+                  &p.prev_half);
+    }
+    last_shape_[i] = fit_in_image[i];
+    ++moved;
+  }
+  return moved;
+}
+
+TrackStep BlockTracker::Reacquire(const cv::Mat& frame, const landmarks::Shape& shape_in_image) {
+  if (!started_) throw std::logic_error("BlockTracker::Reacquire before Start");
+  const cv::Mat gray = ToGray(frame);
+  Require(gray.size() == size_, "tracker: frame size changed on re-acquisition");
+  Require(shape_in_image.AllFinite(), "tracker: re-detected points are not finite");
+  const Affine2d stab_from_image = SimilarityFromTwoPoints(
+      shape_in_image[kReference[0]], shape_in_image[kReference[1]], first_shape_[kReference[0]],
+      first_shape_[kReference[1]], options_.stabilize_scale);
+  image_from_stab_ = landmarks::Inverse(stab_from_image);
+  TrackStep step;
+  double sum = 0.0;
+  for (int i = 0; i < kNumPoints; ++i) {
+    PointState& p = points_[static_cast<size_t>(i)];
+    p.in_stab = landmarks::Apply(stab_from_image, shape_in_image[i]);
+    p.velocity.setZero();
+  }
+  UpdateTemplates(gray, image_from_stab_);
+  for (int i = 0; i < kNumPoints; ++i) {
+    const PointState& p = points_[static_cast<size_t>(i)];
+    const double c = std::clamp(Ncc(p.first, p.prev), 0.0, 1.0);
+    step.point_confidence[static_cast<size_t>(i)] = c;
+    sum += c;
+  }
+  for (size_t j = 0; j < 2; ++j) {
+    reference_in_image_[j] = shape_in_image[kReference[j]];
+    reference_velocity_[j].setZero();
+  }
+  step.confidence = sum / kNumPoints;
+  last_confidence_ = step.point_confidence;
+  step.shape_in_image = shape_in_image;
+  step.stabilized_from_image = stab_from_image;
+  step.success = true;
+  last_shape_ = shape_in_image;
+  lost_ = false;
+  return step;
+}
+
+}  // namespace expcap::tracking

@@ -1,0 +1,224 @@
+#include "expcap/tracking/track_video.h"
+
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "expcap/base/error.h"
+#include "expcap/capture/skin_segmentation.h"
+
+namespace expcap::tracking {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// The face outline for learning the skin model: jaw contour closed over the brows (image px).
+std::vector<cv::Point2f> FacePolygon(const landmarks::Shape& s) {
+  std::vector<cv::Point2f> poly;
+  for (int i : landmarks::PartPoints(landmarks::Part::kJaw)) {
+    poly.emplace_back(static_cast<float>(s[i].x()), static_cast<float>(s[i].y()));
+  }
+  for (landmarks::Part part : {landmarks::Part::kBrowRight, landmarks::Part::kBrowLeft}) {
+    const auto idx = landmarks::PartPoints(part);
+    for (auto it = idx.rbegin(); it != idx.rend(); ++it) {
+      poly.emplace_back(static_cast<float>(s[*it].x()), static_cast<float>(s[*it].y()));
+    }
+  }
+  return poly;
+}
+
+cv::Rect BoxOf(const landmarks::Shape& s, const cv::Size& size) {
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const auto& p : s.points) {
+    x0 = std::min(x0, p.x());
+    y0 = std::min(y0, p.y());
+    x1 = std::max(x1, p.x());
+    y1 = std::max(y1, p.y());
+  }
+  cv::Rect box(static_cast<int>(x0), static_cast<int>(y0), static_cast<int>(x1 - x0) + 1,
+               static_cast<int>(y1 - y0) + 1);
+  return box & cv::Rect(0, 0, size.width, size.height);
+}
+
+bool InsideMask(const cv::Mat& mask, const Eigen::Vector2d& p) {
+  const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+  if (x < 0 || y < 0 || x >= mask.cols || y >= mask.rows) return false;
+  return mask.at<uint8_t>(y, x) != 0;
+}
+
+landmarks::FrameRecord RecordOf(const capture::Frame& frame, const TrackStep& step) {
+  landmarks::FrameRecord r;
+  r.frame_index = frame.index;
+  r.timestamp_s = frame.timestamp_s;
+  r.success = step.success;
+  r.confidence = step.confidence;
+  r.point_confidence.assign(step.point_confidence.begin(), step.point_confidence.end());
+  if (step.success) {
+    r.shape = step.shape_in_image;
+    r.stabilized_from_image = step.stabilized_from_image;
+  }
+  return r;
+}
+
+}  // namespace
+
+void TrackVideoOptions::Check() const {
+  tracker.Check();
+  Require(segment_every >= 0, "segment_every must be >= 0, got " + std::to_string(segment_every));
+  Require(refit_every >= 0, "refit_every must be >= 0, got " + std::to_string(refit_every));
+  Require(refit_tolerance > 0,
+          "refit_tolerance must be > 0, got " + std::to_string(refit_tolerance));
+  Require(refit_far_tolerance > 0,
+          "refit_far_tolerance must be > 0, got " + std::to_string(refit_far_tolerance));
+  Require(redetect_every >= 1,
+          "redetect_every must be >= 1, got " + std::to_string(redetect_every));
+  Require(max_frames == -1 || max_frames >= 1,
+          "max_frames must be -1 (all) or >= 1, got " + std::to_string(max_frames));
+}
+
+landmarks::ShapeSequence TrackVideo(capture::FrameSource& source,
+                                    const std::optional<landmarks::Shape>& first_shape_in_image,
+                                    const Redetector& redetect, const TrackVideoOptions& options,
+                                    const FrameObserver& observer, ProgressFn progress,
+                                    TrackVideoStats* stats_out, const Refitter& refit) {
+  options.Check();
+  const capture::SourceInfo& info = source.info();
+  landmarks::ShapeSequence seq;
+  seq.meta.source = info.path;
+  seq.meta.fps = info.fps;
+  seq.meta.width = info.width;
+  seq.meta.height = info.height;
+  if (info.frame_count > 0) seq.frames.reserve(static_cast<size_t>(info.frame_count));
+  TrackVideoStats stats;
+  const int64_t total =
+      options.max_frames > 0 && (info.frame_count < 0 || options.max_frames < info.frame_count)
+          ? options.max_frames
+          : info.frame_count;
+
+  capture::Frame frame;
+  Require(source.Read(&frame), "video '" + info.path + "' has no frame");
+  ++stats.frames;
+
+  // First frame: given points or detection.
+  landmarks::Shape first;
+  if (first_shape_in_image) {
+    first = *first_shape_in_image;
+  } else {
+    Require(static_cast<bool>(redetect), "no initial points and no face detector");
+    const auto t0 = Clock::now();
+    const auto found = redetect(frame.bgr);
+    stats.redetect_ms += MsSince(t0);
+    ++stats.redetections;
+    Require(found.has_value(), "no face found in the first frame of '" + info.path +
+                                   "'; give the first frame's points with --init FILE");
+    first = *found;
+  }
+  BlockTracker tracker(options.tracker);
+  tracker.Start(frame.bgr, first);  // validates the points against the frame
+
+  std::optional<capture::SkinModel> skin;
+  std::optional<cv::Rect> face_box;
+  if (options.segment_every > 0) {
+    try {
+      skin = capture::SkinModel::LearnFromPolygon(frame.bgr, FacePolygon(first));
+      stats.segmentation_used = true;
+      face_box = BoxOf(first, frame.bgr.size());
+    } catch (const Error&) {
+      // Too few usable skin pixels (e.g. a grey or very dark face): track without segmentation;
+      // the matching scores alone then decide when the face is lost.
+      skin.reset();
+    }
+  }
+
+  TrackStep first_step;
+  first_step.success = true;
+  first_step.shape_in_image = first;
+  first_step.point_confidence.fill(1.0);
+  first_step.confidence = 1.0;
+  {
+    const landmarks::FrameRecord r = RecordOf(frame, first_step);
+    if (observer) observer(frame, r);
+    seq.frames.push_back(r);
+  }
+  ++stats.tracked;
+  ReportProgress(progress, 1, total);
+
+  int64_t lost_for = 0;  // consecutive lost frames
+  while ((options.max_frames < 0 || stats.frames < options.max_frames) && source.Read(&frame)) {
+    ++stats.frames;
+    Require(!frame.bgr.empty() && frame.bgr.type() == CV_8UC3,
+            "video '" + info.path + "': frame " + std::to_string(frame.index) +
+                " is not 8-bit BGR");
+    TrackStep step;
+    if (!tracker.lost()) {
+      const auto t0 = Clock::now();
+      step = tracker.Track(frame.bgr);
+      stats.track_ms += MsSince(t0);
+      if (step.success && skin && (stats.frames - 1) % options.segment_every == 0) {
+        const auto t1 = Clock::now();
+        const capture::FaceMask mask = capture::SegmentFace(frame.bgr, *skin, {}, face_box);
+        stats.segment_ms += MsSince(t1);
+        const bool on_face =
+            mask.face_present &&
+            (InsideMask(mask.mask, step.shape_in_image[landmarks::kInnerEyeCornerLeft]) ||
+             InsideMask(mask.mask, step.shape_in_image[landmarks::kInnerEyeCornerRight]));
+        if (on_face) {
+          face_box = mask.box;
+        } else {
+          ++stats.segment_lost;
+          step = TrackStep{};
+          step.success = false;
+          tracker.MarkLost();  // wait for a re-detection
+        }
+      }
+      if (step.success && refit && options.refit_every > 0 &&
+          (stats.frames - 1) % options.refit_every == 0) {
+        const auto t1 = Clock::now();
+        const auto fit = refit(frame.bgr, step.shape_in_image);
+        stats.refit_ms += MsSince(t1);
+        ++stats.refits;
+        if (fit) {
+          const int moved = tracker.Correct(frame.bgr, *fit, options.refit_tolerance,
+                                            options.refit_confident, options.refit_far_tolerance);
+          stats.refit_moved += moved;
+          if (moved > 0) step.shape_in_image = tracker.last_shape_in_image();
+        }
+      }
+      if (!step.success) lost_for = 0;
+    }
+    if (!step.success) {
+      // Lost (this frame or before): re-detect every few frames.
+      const bool try_now = redetect && (lost_for % options.redetect_every == 0);
+      ++lost_for;
+      if (try_now) {
+        const auto t0 = Clock::now();
+        const auto found = redetect(frame.bgr);
+        stats.redetect_ms += MsSince(t0);
+        ++stats.redetections;
+        if (found && found->AllFinite()) {
+          step = tracker.Reacquire(frame.bgr, *found);
+          ++stats.reacquisitions;
+          lost_for = 0;
+        }
+      }
+    }
+    if (step.success) {
+      ++stats.tracked;
+    } else {
+      ++stats.lost;
+    }
+    const landmarks::FrameRecord r = RecordOf(frame, step);
+    if (observer) observer(frame, r);
+    seq.frames.push_back(r);
+    ReportProgress(progress, stats.frames, total);
+  }
+  if (stats_out) *stats_out = stats;
+  return seq;
+}
+
+}  // namespace expcap::tracking
