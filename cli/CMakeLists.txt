@@ -3,6 +3,7 @@
 add_executable(expcap
   main.cc
   progress_bar.cc
+  cli_util.cc
   probe_command.cc
   compare_command.cc
   synth_command.cc

@@ -5,13 +5,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <iostream>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/error.h"
 #include "expcap/landmarks/compare.h"
@@ -31,11 +31,6 @@ struct CompareArgs {
   bool json = false;
   double threshold_pct = 10.0;  // % of IOD
 };
-
-// JSON has no NaN: a value that does not exist (e.g. no frame compared) is null.
-nlohmann::ordered_json Number(double v) {
-  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
-}
 
 std::string Pct(double fraction) {
   if (!std::isfinite(fraction)) return "n/a";
@@ -85,16 +80,16 @@ nlohmann::ordered_json ToJson(const CompareArgs& args, const CompareResult& r) {
   j["track_missing"] = r.track_missing;
   j["reference_failures"] = r.reference_failures;
   j["track_unmatched"] = r.track_unmatched;
-  j["mean"] = Number(r.mean_nme);
-  j["median"] = Number(r.median_nme);
-  j["p95"] = Number(r.p95_nme);
+  j["mean"] = JsonNumber(r.mean_nme);
+  j["median"] = JsonNumber(r.median_nme);
+  j["p95"] = JsonNumber(r.p95_nme);
   j["worst_frame"] = r.worst_frame_index >= 0 ? nlohmann::ordered_json(r.worst_frame_index)
                                               : nlohmann::ordered_json(nullptr);
-  j["worst"] = Number(r.worst_nme);
+  j["worst"] = JsonNumber(r.worst_nme);
   j["fraction_over_threshold"] = r.fraction_over_threshold;
   nlohmann::ordered_json parts = nlohmann::ordered_json::object();
   for (Part p : landmarks::kAllParts) {
-    parts[std::string(landmarks::PartName(p))] = Number(r.part_mean_nme[static_cast<size_t>(p)]);
+    parts[std::string(landmarks::PartName(p))] = JsonNumber(r.part_mean_nme[static_cast<size_t>(p)]);
   }
   j["per_part_mean"] = parts;
   j["failed_frames"] = FailedFrames(r);
@@ -103,7 +98,7 @@ nlohmann::ordered_json ToJson(const CompareArgs& args, const CompareResult& r) {
     nlohmann::ordered_json jf;
     jf["frame"] = f.frame_index;
     jf["timestamp"] = f.timestamp_s;
-    jf["nme"] = Number(f.nme);
+    jf["nme"] = JsonNumber(f.nme);
     jf["failed"] = f.track_failed;
     frames.push_back(jf);
   }
@@ -230,6 +225,7 @@ void WritePlot(const CompareArgs& args, const CompareResult& r) {
     viz::Series s;
     s.label = g.label;
     s.line_width = 1.2;
+    s.markers = err.markers;  // as above: a lone frame is a dot, else it would not be drawn
     for (const auto& f : r.frames) {
       double sum = 0;
       for (Part p : g.parts) sum += f.part_nme[static_cast<size_t>(p)];
@@ -244,20 +240,23 @@ void WritePlot(const CompareArgs& args, const CompareResult& r) {
 }
 
 void RunCompare(const CompareArgs& args) {
+  // Checked here in the unit the user typed (% of IOD); CompareOptions holds a fraction.
+  Require(std::isfinite(args.threshold_pct) && args.threshold_pct > 0 && args.threshold_pct <= 1000,
+          "--threshold: expected a percentage of the IOD in (0, 1000], got " +
+              FormatNumber(args.threshold_pct));
   landmarks::CompareOptions options;
   options.threshold = args.threshold_pct / 100.0;
   options.Check();
   if (!args.plot.empty()) {
-    const std::string ext = std::filesystem::path(args.plot).extension().string();
-    Require(ext == ".png" || ext == ".PNG" || ext == ".svg" || ext == ".SVG",
-            "--plot " + args.plot + ": expected a .png or .svg file name");
+    RequireExtension(args.plot, {".png", ".svg"}, "--plot", "a .png or .svg file name");
+    RequireOutputFolder(args.plot, "--plot");
   }
   const landmarks::ShapeSequence track = landmarks::ReadAnyPoints(args.track);
   const landmarks::ShapeSequence reference = landmarks::ReadAnyPoints(args.reference);
   const CompareResult result = landmarks::CompareSequences(track, reference, options);
   if (!args.plot.empty()) WritePlot(args, result);
   if (args.json) {
-    std::cout << ToJson(args, result).dump(2) << "\n";
+    PrintJson(ToJson(args, result));
   } else {
     PrintText(args, result);
     if (!args.plot.empty()) std::printf("plot written to %s\n", args.plot.c_str());

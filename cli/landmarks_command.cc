@@ -15,6 +15,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
@@ -38,8 +39,7 @@ struct LandmarksArgs {
 };
 
 bool IsImageFile(const fs::path& p) {
-  std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  const std::string ext = LowerExtension(p);
   return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" ||
          ext == ".tiff" || ext == ".webp" || ext == ".pgm" || ext == ".ppm";
 }
@@ -112,12 +112,8 @@ void RunLandmarks(const LandmarksArgs& args, const GlobalFlags& flags) {
   const std::vector<fs::path> images = ExpandInputs(args.inputs);
   // Unreadable images are reported here, once, as one line; not also by OpenCV's own logger.
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
-  if (!args.overlay_dir.empty()) {
-    std::error_code ec;
-    fs::create_directories(args.overlay_dir, ec);
-    Require(!ec && fs::is_directory(args.overlay_dir),
-            "cannot create overlay folder '" + args.overlay_dir + "'" + (ec ? ": " + ec.message() : ""));
-  }
+  RequireOutputFolder(args.csv, "--csv");
+  if (!args.overlay_dir.empty()) CreateOutputFolder(args.overlay_dir, "--overlay-dir");
   tracking::FaceLandmarkDetector detector(args.detector);
 
   AtomicFileWriter csv{fs::path(args.csv)};

@@ -2,13 +2,14 @@
 // library of paper 6.2 / 6.3 (library/include/expcap/library/library.h).
 #include <cmath>
 #include <cstdio>
-#include <iostream>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "cli_util.h"
 #include "commands.h"
 #include "expcap/averaging/average.h"
+#include "expcap/averaging/expression.h"
 #include "expcap/base/error.h"
 #include "expcap/capture/image_folder_source.h"
 #include "expcap/library/exchange.h"
@@ -23,6 +24,7 @@ namespace {
 
 struct LibraryArgs {
   std::string db;
+  std::string expression_file;  // average / show --average: write the average here (-o)
   // add
   std::string expression, person, file, frames, neutral = "first", normalize = "triangle", video;
   // list
@@ -123,7 +125,7 @@ void RunList(const LibraryArgs& args) {
                                  {"contributors", a.expression.contributors.size()},
                                  {"alignment", a.expression.alignment}, {"created_at", a.created_at}});
     }
-    std::printf("%s\n", out.dump(2).c_str());
+    PrintJson(out);
     return;
   }
   std::printf("%6s  %-14s %-12s %6s %8s %8s  %-20s  %s\n", "id", "expression", "person", "frames",
@@ -169,6 +171,10 @@ void RunShow(const LibraryArgs& args) {
     Require(a.has_value(), args.db + ": no average of expression '" + args.average_name +
                                "' (build it with `expcap library average`)");
     const averaging::Expression& x = a->expression;
+    if (!args.expression_file.empty()) {
+      averaging::WriteExpressionJson(x, args.expression_file);
+      std::printf("wrote the average of '%s' to %s\n", x.name.c_str(), args.expression_file.c_str());
+    }
     double peak = 0;
     for (const auto& d : x.mean_displacement) peak = std::max(peak, Rms(d));
     std::printf("average '%s': %d frames at %.3f fps, apex frame %d, peak RMS displacement %.4f "
@@ -222,6 +228,10 @@ void RunAverage(const LibraryArgs& args, const GlobalFlags& flags) {
   bar.Finish();
   std::printf("average '%s': %zu contributors, %d frames, alignment %s\n", a.expression.name.c_str(),
               a.expression.contributors.size(), a.expression.num_frames(), a.expression.alignment.c_str());
+  if (!args.expression_file.empty()) {
+    averaging::WriteExpressionJson(a.expression, args.expression_file);
+    std::printf("wrote it to %s (expcap plot draws it)\n", args.expression_file.c_str());
+  }
 }
 
 void RunExport(const LibraryArgs& args) {
@@ -300,12 +310,16 @@ void RegisterLibrary(CLI::App& app, const GlobalFlags& flags) {
   CLI::App* show = Sub(library, "show", "What an entry or average holds and where it came from", *args);
   show->add_option("ID", args->id, "Entry id (see list)");
   show->add_option("--average", args->average_name, "Show the average of this expression instead");
+  show->add_option("-o,--output", args->expression_file,
+                   "With --average: also write it as an expression file (.json) for expcap plot");
   show->callback([args] { RunShow(*args); });
 
   CLI::App* average = Sub(library, "average", "Build or rebuild an expression's average", *args);
   average->add_option("--expression", args->expression, "Expression name")->required();
   average->add_option("--frames", args->num_frames, "Frames of the average")->capture_default_str();
   average->add_option("--align", args->align, "Time alignment: linear, dtw (or none)")->capture_default_str();
+  average->add_option("-o,--output", args->expression_file,
+                      "Also write the average as an expression file (.json) for expcap plot");
   average->callback([args, &flags] { RunAverage(*args, flags); });
 
   CLI::App* exp = Sub(library, "export", "Write the library as JSON (one file) or CSV (a folder)", *args);

@@ -1,16 +1,30 @@
 // expcap: capture facial expressions from video and put them onto caricatures.
 #include <cstdio>
 #include <exception>
+#include <new>
 #include <string>
 
 #include <CLI/CLI.hpp>
 
+#include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/error.h"
 
+namespace {
+
+// Every failure is ONE line on stderr, "expcap: error: ...": messages from libraries (dlib,
+// FFmpeg, SQLite) that span several lines are joined with "; ".
+void PrintError(const std::string& message) {
+  std::fputs(expcap::cli::OneLineError(message).c_str(), stderr);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  // Named here, so that usage lines say "expcap", not the path the program was started by.
   CLI::App app{"expcap " EXPCAP_VERSION
-               ": capture facial expressions from recorded video and put them onto caricatures"};
+                   ": capture facial expressions from recorded video and put them onto caricatures",
+               "expcap"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "expcap " EXPCAP_VERSION);
   expcap::cli::GlobalFlags flags;
@@ -38,13 +52,20 @@ int main(int argc, char** argv) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     // One line, then a pointer to --help.
-    std::fprintf(stderr, "expcap: error: %s (see expcap --help)\n", e.what());
+    PrintError(std::string(e.what()) + " (see expcap --help)");
     return 2;
   } catch (const expcap::Error& e) {
-    std::fprintf(stderr, "\nexpcap: error: %s\n", e.what());
+    // A progress bar's line was finished by its destructor while the exception unwound.
+    PrintError(e.what());
     return 1;
+  } catch (const std::bad_alloc&) {
+    PrintError("out of memory (is an option value, e.g. --frames, far too large?)");
+    return 3;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "\nexpcap: internal error: %s\n", e.what());
+    PrintError(std::string("internal error: ") + e.what());
+    return 3;
+  } catch (...) {
+    PrintError("internal error: unknown exception");
     return 3;
   }
   return 0;

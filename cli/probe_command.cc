@@ -1,12 +1,12 @@
 // expcap probe VIDEO [--json] [--count]: what the capture library sees in a video file or an image
 // folder (the same view every other subcommand gets), optionally decoding every frame.
 #include <cstdio>
-#include <iostream>
 #include <memory>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/error.h"
 #include "expcap/capture/image_folder_source.h"
@@ -39,8 +39,8 @@ void RunProbe(const ProbeArgs& args, const GlobalFlags& flags) {
   out["path"] = info.path;
   out["width"] = info.width;
   out["height"] = info.height;
-  out["fps"] = info.fps;
-  out["duration"] = info.duration_s;
+  out["fps"] = JsonNumber(info.fps);
+  out["duration"] = JsonNumber(info.duration_s);
   out["frame_count"] = info.frame_count;
   out["codec"] = info.codec;
   out["pixel_format"] = info.pixel_format;
@@ -68,7 +68,7 @@ void RunProbe(const ProbeArgs& args, const GlobalFlags& flags) {
   }
 
   if (args.json) {
-    std::cout << out.dump(2) << "\n";
+    PrintJson(out);
     return;
   }
   for (const auto& [key, value] : out.items()) {
@@ -79,6 +79,7 @@ void RunProbe(const ProbeArgs& args, const GlobalFlags& flags) {
     if (key == "rotation") text += " deg";
     if (key == "bit_rate") text += " bit/s";
     if (key == "frame_count" && info.frame_count < 0) text = "unknown (container does not say)";
+    if (value.is_null()) text = "unknown";
     std::printf("%-16s %s\n", (key + ":").c_str(), text.c_str());
   }
 }

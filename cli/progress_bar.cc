@@ -54,10 +54,12 @@ void ProgressBar::Update(int64_t done, int64_t total) {
 }
 
 void ProgressBar::Finish() {
-  if (finished_) return;
-  finished_ = true;
+  // Ends the bar's line, so that a warning or summary printed next starts on its own line; a
+  // later Update draws the bar again on a fresh line.
   if (quiet_) return;
   if (drawn_ && tty_) std::fprintf(stderr, "\n");
+  drawn_ = false;
+  last_draw_ = start_ - std::chrono::seconds(1);
 }
 
 }  // namespace expcap::cli

@@ -15,6 +15,7 @@ class ProgressBar {
   ProgressBar(std::string label, bool quiet);
   ~ProgressBar();  // Finishes the line if something was drawn.
   void Update(int64_t done, int64_t total);
+  // Ends the bar's line (before a warning or a summary); Update may draw it again afterwards.
   void Finish();
   // A ProgressFn that forwards to this bar; the bar must outlive it.
   ProgressFn AsCallback();
@@ -24,7 +25,6 @@ class ProgressBar {
   bool quiet_;
   bool tty_;
   bool drawn_ = false;
-  bool finished_ = false;
   int last_decile_ = -1;
   int64_t last_done_ = 0;
   int64_t last_total_ = -1;

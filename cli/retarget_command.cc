@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "cli_util.h"
 #include "commands.h"
 #include "expcap/averaging/retarget.h"
 #include "expcap/base/atomic_file.h"
@@ -19,6 +20,7 @@
 #include "expcap/capture/video_writer.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/library/library.h"
+#include "expcap/viz/draw_shape.h"
 
 namespace expcap::cli {
 namespace {
@@ -31,52 +33,82 @@ struct RetargetArgs {
   double extrapolate = 0.0;
 };
 
-std::string Lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
-  return s;
-}
-
-// Draws every part's contour of `shape_in_image` mapped by (scale, offset) into the canvas.
-void DrawShape(cv::Mat& canvas, const landmarks::Shape& shape, double scale, const cv::Point2d& offset,
-               const cv::Scalar& colour, int thickness) {
-  auto to_px = [&](const Eigen::Vector2d& p) {
-    return cv::Point(static_cast<int>(std::lround((p.x() - offset.x) * scale)),
-                     static_cast<int>(std::lround((p.y() - offset.y) * scale)));
-  };
-  for (landmarks::Part part : landmarks::kAllParts) {
-    const auto idx = landmarks::PartPoints(part);
-    std::vector<cv::Point> pts;
-    for (int i : idx) pts.push_back(to_px(shape[i]));
-    cv::polylines(canvas, pts, landmarks::PartIsClosed(part), colour, thickness, cv::LINE_AA);
-    for (const cv::Point& p : pts) cv::circle(canvas, p, thickness + 1, colour, cv::FILLED, cv::LINE_AA);
-  }
-}
-
-// Overlay of the retargeted frames (red) on FACE's neutral (grey), framed around all of them.
-// A .png shows the frame that moves furthest from the neutral; a video shows every frame.
-void WriteOverlay(const landmarks::ShapeSequence& seq, const landmarks::Shape& neutral,
-                  const std::filesystem::path& path, double fps) {
-  double x0 = neutral[0].x(), x1 = x0, y0 = neutral[0].y(), y1 = y0;
-  for (const auto& f : seq.frames) {
-    for (int i = 0; i < landmarks::kNumPoints; ++i) {
-      x0 = std::min({x0, f.shape[i].x(), neutral[i].x()});
-      x1 = std::max({x1, f.shape[i].x(), neutral[i].x()});
-      y0 = std::min({y0, f.shape[i].y(), neutral[i].y()});
-      y1 = std::max({y1, f.shape[i].y(), neutral[i].y()});
+// FACE's neutral (thin, blue-grey) over the retargeted frame (thick, red), both mapped into a
+// canvas of about 640 px framed around every frame, with a legend line at the top: the neutral is
+// drawn last so that where the two coincide (most of the face) both stay visible.
+class OverlayRenderer {
+ public:
+  OverlayRenderer(const landmarks::ShapeSequence& seq, const landmarks::Shape& neutral,
+                  std::string expression)
+      : neutral_(neutral), expression_(std::move(expression)) {
+    double x0 = neutral[0].x(), x1 = x0, y0 = neutral[0].y(), y1 = y0;
+    auto extend = [&](const Eigen::Vector2d& p) {
+      if (!std::isfinite(p.x()) || !std::isfinite(p.y())) return;
+      x0 = std::min(x0, p.x()), x1 = std::max(x1, p.x());
+      y0 = std::min(y0, p.y()), y1 = std::max(y1, p.y());
+    };
+    for (int i = 0; i < landmarks::kNumPoints; ++i) extend(neutral[i]);
+    for (const auto& f : seq.frames) {
+      for (int i = 0; i < landmarks::kNumPoints; ++i) extend(f.shape[i]);
     }
+    const double margin = 0.08 * std::max(x1 - x0, y1 - y0) + 1.0;
+    scale_ = kFacePx / std::max(x1 - x0 + 2 * margin, y1 - y0 + 2 * margin);
+    origin_ = {x0 - margin, y0 - margin};
+    // Even sizes: H.264 with 4:2:0 chroma needs them.
+    width_ = 2 * ((static_cast<int>(std::ceil((x1 - x0 + 2 * margin) * scale_)) + 1) / 2);
+    height_ = 2 * ((static_cast<int>(std::ceil((y1 - y0 + 2 * margin) * scale_)) + kLegendPx + 1) / 2);
   }
-  const double margin = 0.1 * std::max(x1 - x0, y1 - y0) + 1.0;
-  x0 -= margin, y0 -= margin, x1 += margin, y1 += margin;
-  const double scale = 480.0 / std::max(x1 - x0, y1 - y0);  // fit in 480 px
-  const int width = 2 * ((static_cast<int>(std::ceil((x1 - x0) * scale)) + 1) / 2);
-  const int height = 2 * ((static_cast<int>(std::ceil((y1 - y0) * scale)) + 1) / 2);
-  auto render = [&](const landmarks::Shape& s) {
-    cv::Mat canvas(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
-    DrawShape(canvas, neutral, scale, {x0, y0}, cv::Scalar(170, 170, 170), 1);
-    DrawShape(canvas, s, scale, {x0, y0}, cv::Scalar(40, 40, 220), 2);
+  int width() const { return width_; }
+  int height() const { return height_; }
+
+  cv::Mat Render(const landmarks::Shape& shape, size_t frame, size_t frames) const {
+    cv::Mat canvas(height_, width_, CV_8UC3, cv::Scalar(255, 255, 255));
+    viz::DrawShapeOptions moved;
+    moved.colour = kMovedColour;
+    moved.line_width = 3;
+    moved.point_radius = 3.5;
+    viz::DrawShape(canvas, ToCanvas(shape), moved);
+    viz::DrawShapeOptions still;
+    still.colour = kNeutralColour;
+    still.line_width = 1;
+    still.point_radius = 2;
+    viz::DrawShape(canvas, ToCanvas(neutral_), still);
+    const std::string moved_text =
+        "red: '" + expression_ + "', frame " + std::to_string(frame + 1) + "/" + std::to_string(frames);
+    cv::putText(canvas, moved_text, {10, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.55, kMovedColour, 1, cv::LINE_AA);
+    cv::putText(canvas, "blue: neutral face", {10, 44}, cv::FONT_HERSHEY_SIMPLEX, 0.55, kNeutralColour, 1,
+                cv::LINE_AA);
     return canvas;
-  };
-  const std::string ext = Lower(path.extension().string());
+  }
+
+ private:
+  static constexpr double kFacePx = 640.0;  // the face's larger side on the canvas
+  static constexpr int kLegendPx = 52;      // room above the face for the two legend lines
+  inline static const cv::Scalar kMovedColour{40, 40, 220};     // BGR red
+  inline static const cv::Scalar kNeutralColour{160, 90, 30};   // BGR dark blue
+
+  landmarks::Shape ToCanvas(const landmarks::Shape& s) const {
+    landmarks::Shape out;
+    for (int i = 0; i < landmarks::kNumPoints; ++i) {
+      out[i] = {(s[i].x() - origin_.x()) * scale_, (s[i].y() - origin_.y()) * scale_ + kLegendPx};
+    }
+    return out;
+  }
+
+  landmarks::Shape neutral_;
+  std::string expression_;
+  double scale_ = 1;
+  Eigen::Vector2d origin_{0, 0};
+  int width_ = 0, height_ = 0;
+};
+
+// A still image (.png, .jpg) shows the frame that moves furthest from the neutral; a video
+// (.mp4, .mkv, .avi) shows every frame.
+void WriteOverlay(const landmarks::ShapeSequence& seq, const landmarks::Shape& neutral,
+                  const std::string& expression, const std::filesystem::path& path, double fps) {
+  Require(!seq.frames.empty(), "--overlay " + path.string() + ": no frame to draw");
+  const OverlayRenderer renderer(seq, neutral, expression);
+  const std::string ext = LowerExtension(path);
   if (ext == ".png" || ext == ".jpg") {
     size_t furthest = 0;
     double best = -1;
@@ -86,17 +118,17 @@ void WriteOverlay(const landmarks::ShapeSequence& seq, const landmarks::Shape& n
       if (d > best) best = d, furthest = k;
     }
     std::vector<uchar> bytes;
-    Require(cv::imencode(ext, render(seq.frames[furthest].shape), bytes),
+    Require(cv::imencode(ext, renderer.Render(seq.frames[furthest].shape, furthest, seq.frames.size()), bytes),
             path.string() + ": cannot encode the overlay image");
     WriteFileAtomically(path, std::string(bytes.begin(), bytes.end()));
     return;
   }
-  Require(ext == ".mp4" || ext == ".mkv" || ext == ".avi",
-          "--overlay: expected OUT.png or OUT.mp4 (.mkv, .avi), got '" + path.string() + "'");
   capture::VideoWriterOptions vo;
   vo.fps = fps > 0 ? fps : 25.0;
-  auto writer = capture::VideoWriter::Open(path, width, height, vo);
-  for (const auto& f : seq.frames) writer->Write(render(f.shape));
+  auto writer = capture::VideoWriter::Open(path, renderer.width(), renderer.height(), vo);
+  for (size_t k = 0; k < seq.frames.size(); ++k) {
+    writer->Write(renderer.Render(seq.frames[k].shape, k, seq.frames.size()));
+  }
   writer->Close();
 }
 
@@ -106,10 +138,13 @@ void RunRetarget(const RetargetArgs& args) {
   o.num_frames = args.frames;
   o.extrapolation = args.extrapolate;
   o.Check();
+  // Every output checked before anything is read or written: a failure leaves files as they were.
+  RequireExtension(args.output, {".csv", ".json"}, "--output", "a .csv or .json track file name");
+  RequireOutputFolder(args.output, "--output");
   if (!args.overlay.empty()) {
-    const std::string ext = Lower(std::filesystem::path(args.overlay).extension().string());
-    Require(ext == ".png" || ext == ".jpg" || ext == ".mp4" || ext == ".mkv" || ext == ".avi",
-            "--overlay: expected OUT.png or OUT.mp4, got '" + args.overlay + "'");
+    RequireExtension(args.overlay, {".png", ".jpg", ".mp4", ".mkv", ".avi"}, "--overlay",
+                     "OUT.png (.jpg) or OUT.mp4 (.mkv, .avi)");
+    RequireOutputFolder(args.overlay, "--overlay");
   }
   library::LibraryOptions lo;
   lo.create_if_missing = false;
@@ -147,13 +182,14 @@ void RunRetarget(const RetargetArgs& args) {
                                           {"frames", args.frames},
                                           {"extrapolate", args.extrapolate}}
                                .dump();
-  const std::string out_ext = Lower(std::filesystem::path(args.output).extension().string());
-  if (out_ext == ".json") {
+  // The overlay (an encoder that can fail) first, the track last: a failed overlay leaves an
+  // existing output track as it was.
+  if (!args.overlay.empty()) WriteOverlay(seq, face, args.expression, args.overlay, seq.meta.fps);
+  if (LowerExtension(args.output) == ".json") {
     landmarks::WriteSequenceJson(seq, args.output);
   } else {
     landmarks::WriteTrackCsv(seq, args.output);
   }
-  if (!args.overlay.empty()) WriteOverlay(seq, face, args.overlay, seq.meta.fps);
   std::printf("retargeted '%s' (%s) onto %s: %zu frames, gain %.3g -> %s\n", args.expression.c_str(),
               what.c_str(), args.face.c_str(), seq.frames.size(), args.gain, args.output.c_str());
 }
@@ -166,8 +202,9 @@ void RegisterRetarget(CLI::App& app, const GlobalFlags&) {
       "retarget", "Put a library expression onto another person's neutral face (track CSV out)");
   sub->add_option("--db", args->db, "Library file (SQLite)")->required();
   sub->add_option("--expression", args->expression, "Expression name")->required();
-  sub->add_option("--person", args->person, "Use this person's own expression, not the average");
-  sub->add_option("--entry", args->entry, "Use this entry id, not the average");
+  CLI::Option* person =
+      sub->add_option("--person", args->person, "Use this person's own expression, not the average");
+  sub->add_option("--entry", args->entry, "Use this entry id, not the average")->excludes(person);
   sub->add_option("--face", args->face, "Target neutral face: points file or track (first frame)")
       ->required();
   sub->add_option("-o,--output", args->output, "Output track (.csv, or .json)")->required();

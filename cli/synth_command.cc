@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
@@ -42,8 +43,7 @@ std::vector<samples::Expression> ParseExpressions(const std::string& list) {
     name.erase(0, name.find_first_not_of(" \t"));
     name.erase(name.find_last_not_of(" \t") + 1);
     if (name.empty()) continue;
-    std::transform(name.begin(), name.end(), name.begin(),
-                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    name = Lower(name);
     const auto e = samples::ExpressionFromName(name);
     Require(e.has_value(), "synth: --expressions: unknown expression '" + name +
                                "' (known: happiness, anger, fear, surprise, neutral)");
@@ -78,11 +78,7 @@ void RunSynth(const SynthArgs& args, const GlobalFlags& flags) {
   base.Check();  // before anything is written
 
   const std::filesystem::path dir(args.output);
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  Require(!ec && std::filesystem::is_directory(dir),
-          "synth: cannot create output folder '" + dir.string() + "'" +
-              (ec ? ": " + ec.message() : std::string()));
+  CreateOutputFolder(dir, "synth: --output");
 
   nlohmann::ordered_json manifest;
   manifest["format"] = "expcap-synth-manifest";

@@ -130,6 +130,22 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
   std::optional<landmarks::Shape> first;
   if (a.init != "auto") first = landmarks::ReadFirstShape(a.init);
 
+  // The track is streamed to its files frame by frame (memory flat with video length); each file
+  // replaces its target only at the end of a successful run (Commit / Close below). On an error
+  // midway the writers are destroyed while the exception unwinds, which discards their temporary
+  // files: neither a half-written track nor a partial overlay replaces an existing file.
+  landmarks::SequenceMetadata meta = tracking::TrackMetadata(info);
+  meta.source = a.video;
+  meta.generator = "expcap " EXPCAP_VERSION " track";
+  meta.settings_json = SettingsJson(a);
+  landmarks::SequenceJsonWriter json_out(a.output, meta);
+  std::optional<landmarks::TrackCsvWriter> csv_out;
+  if (!a.csv.empty()) csv_out.emplace(a.csv);
+  const auto write_record = [&](const landmarks::FrameRecord& r) {
+    json_out.Append(r);
+    if (csv_out) csv_out->Append(r);
+  };
+
   std::unique_ptr<capture::VideoWriter> overlay;
   if (!a.overlay.empty()) {
     capture::VideoWriterOptions wo;
@@ -138,12 +154,15 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
   }
 
   ProgressBar bar("track", flags.quiet);
-  landmarks::ShapeSequence seq;
   if (a.tracker == "dlib") {
     tracking::DlibTrackOptions dlib_options;
     dlib_options.max_frames = a.options.max_frames;
-    seq = tracking::DlibTrackVideo(*source, *get_detector(true), dlib_options, bar.AsCallback());
+    // The per-frame baseline returns the whole sequence (tracking/dlib_tracker.h); its records
+    // are then streamed out like the block tracker's.
+    const landmarks::ShapeSequence seq =
+        tracking::DlibTrackVideo(*source, *get_detector(true), dlib_options, bar.AsCallback());
     bar.Finish();
+    for (const landmarks::FrameRecord& r : seq.frames) write_record(r);
     if (overlay) {
       // The baseline keeps no frames: read the video again for the overlay.
       auto again = capture::OpenFrameSource(a.video);
@@ -169,15 +188,13 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
       if (d == nullptr) return std::nullopt;
       return d->Refit(bgr, tracking::DlibBoxFromShape(current)).shape_in_image;
     };
-    tracking::FrameObserver observer;
-    if (overlay) {
-      observer = [&](const capture::Frame& frame, const landmarks::FrameRecord& r) {
-        overlay->Write(OverlayFrame(frame.bgr, r));
-      };
-    }
-    tracking::TrackVideoStats stats;
-    seq = tracking::TrackVideo(*source, first, redetect, a.options, observer, bar.AsCallback(),
-                               &stats, refit);
+    const tracking::FrameObserver observer = [&](const capture::Frame& frame,
+                                                 const landmarks::FrameRecord& r) {
+      write_record(r);
+      if (overlay) overlay->Write(OverlayFrame(frame.bgr, r));
+    };
+    const tracking::TrackVideoStats stats = tracking::TrackVideoStreaming(
+        *source, first, redetect, a.options, observer, bar.AsCallback(), refit);
     bar.Finish();
     if (!flags.quiet) {
       std::fprintf(stderr,
@@ -192,12 +209,10 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
                    static_cast<long long>(stats.refits), static_cast<long long>(stats.refit_moved));
     }
   }
-  seq.meta.source = a.video;
-  seq.meta.generator = "expcap " EXPCAP_VERSION " track";
-  seq.meta.settings_json = SettingsJson(a);
+  // The overlay first: its encoder flush is the step most likely to fail.
   if (overlay) overlay->Close();
-  landmarks::WriteSequenceJson(seq, a.output);
-  if (!a.csv.empty()) landmarks::WriteTrackCsv(seq, a.csv);
+  json_out.Commit();
+  if (csv_out) csv_out->Commit();
 }
 
 }  // namespace
@@ -234,6 +249,9 @@ void RegisterTrack(CLI::App& app, const GlobalFlags& flags) {
                   "Sub-pixel refinement: none, parabola, lsq (default lsq)");
   cmd->add_option("--anchor-ncc", o.tracker.anchor_min_ncc,
                   "NCC above which the first-frame template re-anchors a point")
+      ->capture_default_str();
+  cmd->add_option("--anchor-radius", o.tracker.anchor_radius,
+                  "Search radius (px) of the first-frame template around the previous-frame match")
       ->capture_default_str();
   cmd->add_flag("--no-scale", args->no_scale, "Stabilise rotation and translation only");
   cmd->add_flag("--no-mask", args->no_mask, "Do not mask background pixels out of contour blocks");

@@ -32,10 +32,76 @@ step 1 "synthesise sample videos -> $SYNTH"
 step 2 "probe one clip"
 "$BIN" probe --count "$SYNTH/p00_happiness.mp4"
 
-# (Further steps are added here: tracking the clips against their truth, normalising, averaging
-# into an expression library, retargeting.)
+# --- Step 3: track every clip (paper 6.1) and score it against its ground truth ---------------
+# Started from the true first-frame points (--init FILE), as in the paper; error = mean point
+# distance over the inter-ocular distance (outer eye corners). One clip also from --init auto
+# (dlib), with an overlay video and an error plot to look at.
+TRACK="$OUT/track"
+mkdir -p "$TRACK"
+step 3 "track the clips -> $TRACK"
+printf '   %-16s %10s %10s %10s\n' clip "mean err" "p95 err" "worst"
+for video in "$SYNTH"/p*_*.mp4; do
+  name=$(basename "$video" .mp4)
+  "$BIN" -q track "$video" --init "$SYNTH/$name.truth.csv" -o "$TRACK/$name.json" --csv "$TRACK/$name.csv"
+  "$BIN" compare "$TRACK/$name.csv" "$SYNTH/$name.truth.csv" > "$TRACK/$name.compare.txt"
+  mean=$(sed -n 's/^mean error *//p' "$TRACK/$name.compare.txt")
+  p95=$(sed -n 's/^95th percentile *//p' "$TRACK/$name.compare.txt")
+  worst=$(sed -n 's/^worst frame *frame [0-9]*, //p' "$TRACK/$name.compare.txt")
+  printf '   %-16s %10s %10s %10s\n' "$name" "$mean" "$p95" "$worst"
+done
+"$BIN" -q track "$SYNTH/p00_happiness.mp4" --init auto -o "$TRACK/p00_happiness.auto.json" \
+  --csv "$TRACK/p00_happiness.auto.csv" --overlay "$TRACK/p00_happiness.overlay.mp4"
+"$BIN" compare "$TRACK/p00_happiness.auto.csv" "$SYNTH/p00_happiness.truth.csv" \
+  --plot "$TRACK/p00_happiness.auto.error.png" | sed -n 's/^mean error */   --init auto on p00_happiness: mean error /p'
+
+# --- Step 4: normalised motion and its segments (paper 6.2 step 1) ------------------------------
+MOTION="$OUT/motion"
+mkdir -p "$MOTION"
+step 4 "normalise one track, find its expression segment, plot its motion -> $MOTION"
+"$BIN" -q normalize "$TRACK/p00_surprise.json" -o "$MOTION/p00_surprise.motion.json"
+"$BIN" -q segment "$MOTION/p00_surprise.motion.json" --plot "$MOTION/p00_surprise.segments.png"
+"$BIN" -q plot "$MOTION/p00_surprise.motion.json" -o "$MOTION/p00_surprise.motion.png" --parts brow_left,brow_right,mouth
+
+# --- Step 5: the expression library and average expressions (paper 6.2 steps 2-3) ---------------
+LIB="$OUT/library"
+mkdir -p "$LIB"
+DB="$LIB/expressions.sqlite"
+rm -f "$DB" "$DB-wal" "$DB-shm"
+step 5 "build the expression library from the tracks, average each expression, plot -> $LIB"
+for track in "$TRACK"/p*_*.json; do
+  name=$(basename "$track" .json)
+  case "$name" in *.auto|*_neutral) continue ;; esac
+  person=${name%%_*}
+  expression=${name#*_}
+  "$BIN" -q library add --db "$DB" --expression "$expression" --person "$person" "$track" \
+    --video "$SYNTH/$name.mp4" > /dev/null
+done
+for expression in happiness anger fear surprise; do
+  "$BIN" -q library average --db "$DB" --expression "$expression" --frames 40 -o "$LIB/$expression.average.json" \
+    | head -1 | sed 's/^/   /'
+  "$BIN" -q plot "$LIB/$expression.average.json" -o "$LIB/$expression.average.png" \
+    --parts brow_left,eye_left,mouth > /dev/null
+done
+"$BIN" -q library export --db "$DB" --format json -o "$LIB/expressions.json" | sed 's/^/   /'
+
+# --- Step 6: retarget the averages onto a face that did not contribute (paper 6.3) ---------------
+RT="$OUT/retarget"
+mkdir -p "$RT"
+step 6 "put the average expressions onto another face -> $RT"
+"$BIN" -q synth -o "$RT/newcomer" --people 1 --expressions neutral --frames 2 --seed 99 > /dev/null
+FACE="$RT/newcomer/p00_neutral.truth.csv"
+for expression in happiness surprise; do
+  "$BIN" -q retarget --db "$DB" --expression "$expression" --face "$FACE" --gain 1.5 \
+    -o "$RT/$expression.csv" --overlay "$RT/$expression.mp4" | sed 's/^/   /'
+  "$BIN" -q retarget --db "$DB" --expression "$expression" --face "$FACE" --gain 1.5 \
+    -o "$RT/$expression.apex.csv" --overlay "$RT/$expression.apex.png" > /dev/null
+done
 
 echo
 echo "== Demo finished in $(( $(date +%s) - START )) s. Results:"
 echo "   videos and ground truth: $SYNTH/ (manifest: $SYNTH/manifest.json)"
 echo "   e.g. $SYNTH/p00_surprise.mp4 with truth $SYNTH/p00_surprise.truth.csv"
+echo "   tracks, scores, overlay video and error plot: $TRACK/ (p00_happiness.overlay.mp4, *.error.png)"
+echo "   normalised motion, segments and plots: $MOTION/"
+echo "   expression library: $DB (export $LIB/expressions.json), average plots $LIB/*.average.png"
+echo "   retargeted expressions: $RT/*.mp4 and $RT/*.apex.png"

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <limits>
 #include <set>
 #include <sstream>
@@ -69,39 +70,49 @@ std::vector<std::string_view> Lines(std::string_view text) {
   return lines;
 }
 
-// Checks shared by every writer, so that no writer produces a file its reader refuses.
-void CheckSequenceWritable(const ShapeSequence& sequence, const std::filesystem::path& path) {
-  std::set<int64_t> seen;
-  for (size_t k = 0; k < sequence.frames.size(); ++k) {
-    const FrameRecord& f = sequence.frames[k];
-    const std::string where = path.string() + ": cannot write frames[" + std::to_string(k) +
-                              "] (frame " + std::to_string(f.frame_index) + "): ";
-    if (f.frame_index < 0) throw Error(where + "negative frame index");
-    if (!seen.insert(f.frame_index).second) throw Error(where + "duplicate frame index");
-    if (!std::isfinite(f.timestamp_s)) throw Error(where + "timestamp is not finite");
-    if (!std::isfinite(f.confidence) || f.confidence < 0.0 || f.confidence > 1.0) {
-      throw Error(where + "confidence " + FormatDouble(f.confidence) + " outside [0, 1]");
-    }
-    if (f.success) {
-      for (int i = 0; i < kNumPoints; ++i) {
-        if (!IsFinite(f.shape[i])) {
-          throw Error(where + "point " + std::to_string(i) +
-                      " is not finite in a frame marked successful");
-        }
+// Checks shared by every writer, so that no writer produces a file its reader refuses. `k` is the
+// frame's position in the file; `seen` holds the indices written before it (not updated here).
+void CheckFrameWritable(const FrameRecord& f, size_t k, const FrameIndexSet& seen,
+                        const std::filesystem::path& path) {
+  const std::string where = path.string() + ": cannot write frames[" + std::to_string(k) +
+                            "] (frame " + std::to_string(f.frame_index) + "): ";
+  if (f.frame_index < 0) throw Error(where + "negative frame index");
+  if (seen.Contains(f.frame_index)) throw Error(where + "duplicate frame index");
+  if (!std::isfinite(f.timestamp_s)) throw Error(where + "timestamp is not finite");
+  if (!std::isfinite(f.confidence) || f.confidence < 0.0 || f.confidence > 1.0) {
+    throw Error(where + "confidence " + FormatDouble(f.confidence) + " outside [0, 1]");
+  }
+  if (f.success) {
+    for (int i = 0; i < kNumPoints; ++i) {
+      if (!IsFinite(f.shape[i])) {
+        throw Error(where + "point " + std::to_string(i) +
+                    " is not finite in a frame marked successful");
       }
     }
-    if (!f.point_confidence.empty() &&
-        f.point_confidence.size() != static_cast<size_t>(kNumPoints)) {
-      throw Error(where + "point_confidence has " + std::to_string(f.point_confidence.size()) +
-                  " values, expected " + std::to_string(kNumPoints));
-    }
-    for (double c : f.point_confidence) {
-      if (!std::isfinite(c)) throw Error(where + "point_confidence value is not finite");
-    }
-    if (f.stabilized_from_image && !f.stabilized_from_image->allFinite()) {
-      throw Error(where + "stabilized_from_image is not finite");
-    }
   }
+  if (!f.point_confidence.empty() &&
+      f.point_confidence.size() != static_cast<size_t>(kNumPoints)) {
+    throw Error(where + "point_confidence has " + std::to_string(f.point_confidence.size()) +
+                " values, expected " + std::to_string(kNumPoints));
+  }
+  for (double c : f.point_confidence) {
+    if (!std::isfinite(c)) throw Error(where + "point_confidence value is not finite");
+  }
+  if (f.stabilized_from_image && !f.stabilized_from_image->allFinite()) {
+    throw Error(where + "stabilized_from_image is not finite");
+  }
+}
+
+void CheckSequenceWritable(const ShapeSequence& sequence, const std::filesystem::path& path) {
+  FrameIndexSet seen;
+  for (size_t k = 0; k < sequence.frames.size(); ++k) {
+    CheckFrameWritable(sequence.frames[k], k, seen, path);
+    seen.Insert(sequence.frames[k].frame_index);
+  }
+}
+
+[[noreturn]] void FailWrite(const std::filesystem::path& path) {
+  throw Error("cannot write " + path.string() + ": write failed (disk full?)");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -426,78 +437,142 @@ ShapeSequence ReadSequenceJson(const std::filesystem::path& path) {
   return seq;
 }
 
-void WriteSequenceJson(const ShapeSequence& sequence, const std::filesystem::path& path) {
-  CheckSequenceWritable(sequence, path);
-  if (sequence.meta.scheme != kSchemeName) {
-    throw Error(path.string() + ": cannot write scheme " + Quote(sequence.meta.scheme) +
-                ", only \"" + std::string(kSchemeName) + "\"");
+namespace {
+
+// The JSON header up to and including the opening of the frame list; throws Error for metadata
+// the reader would refuse.
+std::string JsonHeader(const SequenceMetadata& m, const std::filesystem::path& path) {
+  if (m.scheme != kSchemeName) {
+    throw Error(path.string() + ": cannot write scheme " + Quote(m.scheme) + ", only \"" +
+                std::string(kSchemeName) + "\"");
   }
-  CheckCoordinateFrame(sequence.meta.coordinate_frame, [&](const std::string& problem) {
+  CheckCoordinateFrame(m.coordinate_frame, [&](const std::string& problem) {
     throw Error(path.string() + ": cannot write: " + problem);
   });
 
   Json meta = Json::object();
-  meta["source"] = sequence.meta.source;
-  meta["source_sha256"] = sequence.meta.source_sha256;
-  meta["fps"] = sequence.meta.fps;
-  meta["width"] = sequence.meta.width;
-  meta["height"] = sequence.meta.height;
-  meta["coordinate_frame"] = sequence.meta.coordinate_frame;
-  meta["generator"] = sequence.meta.generator;
-  if (!sequence.meta.settings_json.empty()) {
+  meta["source"] = m.source;
+  meta["source_sha256"] = m.source_sha256;
+  meta["fps"] = m.fps;
+  meta["width"] = m.width;
+  meta["height"] = m.height;
+  meta["coordinate_frame"] = m.coordinate_frame;
+  meta["generator"] = m.generator;
+  if (!m.settings_json.empty()) {
     try {
-      meta["settings"] = Json::parse(sequence.meta.settings_json);
+      meta["settings"] = Json::parse(m.settings_json);
     } catch (const Json::parse_error& e) {
       throw Error(path.string() + ": cannot write: metadata settings_json is not valid JSON: " +
                   e.what());
     }
   }
-
-  Json frames = Json::array();
-  for (const FrameRecord& f : sequence.frames) {
-    Json jf = Json::object();
-    jf["frame"] = f.frame_index;
-    jf["timestamp"] = f.timestamp_s;
-    jf["success"] = f.success;
-    jf["confidence"] = f.confidence;
-    bool any_point = false;
-    Json points = Json::array();
-    for (int i = 0; i < kNumPoints; ++i) {
-      // JSON has no NaN/inf: a non-finite coordinate (only allowed when success is false)
-      // becomes null.
-      Json p = Json::array();
-      for (int c = 0; c < 2; ++c) {
-        const double v = f.shape[i][c];
-        if (std::isfinite(v)) {
-          p.push_back(v);
-          any_point = true;
-        } else {
-          p.push_back(nullptr);
-        }
-      }
-      points.push_back(std::move(p));
-    }
-    jf["points"] = any_point ? std::move(points) : Json(nullptr);
-    if (!f.point_confidence.empty()) jf["point_confidence"] = f.point_confidence;
-    if (f.stabilized_from_image) {
-      const Affine2d& a = *f.stabilized_from_image;
-      jf["stabilized_from_image"] = {{a(0, 0), a(0, 1), a(0, 2)}, {a(1, 0), a(1, 1), a(1, 2)}};
-    }
-    frames.push_back(std::move(jf));
-  }
-
   // Header fields first, then one frame a line: readable, diffable and a fraction of the size of
-  // fully indented JSON. nlohmann writes doubles in their shortest round-trip form, so values
-  // survive exactly.
-  std::string out = "{\n \"format\": " + Json(kJsonFormatName).dump() +
-                    ",\n \"version\": " + std::to_string(kJsonFormatVersion) +
-                    ",\n \"scheme\": " + Json(sequence.meta.scheme).dump() +
-                    ",\n \"metadata\": " + meta.dump() + ",\n \"frames\": [";
-  for (size_t k = 0; k < frames.size(); ++k) {
-    out += (k == 0 ? "\n  " : ",\n  ") + frames[k].dump();
+  // fully indented JSON.
+  return "{\n \"format\": " + Json(kJsonFormatName).dump() +
+         ",\n \"version\": " + std::to_string(kJsonFormatVersion) +
+         ",\n \"scheme\": " + Json(m.scheme).dump() + ",\n \"metadata\": " + meta.dump() +
+         ",\n \"frames\": [";
+}
+
+// One frame as one line of JSON. nlohmann writes doubles in their shortest round-trip form, so
+// values survive exactly.
+std::string JsonFrameLine(const FrameRecord& f) {
+  Json jf = Json::object();
+  jf["frame"] = f.frame_index;
+  jf["timestamp"] = f.timestamp_s;
+  jf["success"] = f.success;
+  jf["confidence"] = f.confidence;
+  bool any_point = false;
+  Json points = Json::array();
+  for (int i = 0; i < kNumPoints; ++i) {
+    // JSON has no NaN/inf: a non-finite coordinate (only allowed when success is false)
+    // becomes null.
+    Json p = Json::array();
+    for (int c = 0; c < 2; ++c) {
+      const double v = f.shape[i][c];
+      if (std::isfinite(v)) {
+        p.push_back(v);
+        any_point = true;
+      } else {
+        p.push_back(nullptr);
+      }
+    }
+    points.push_back(std::move(p));
   }
-  out += "\n ]\n}\n";
-  WriteFileAtomically(path, out);
+  jf["points"] = any_point ? std::move(points) : Json(nullptr);
+  if (!f.point_confidence.empty()) jf["point_confidence"] = f.point_confidence;
+  if (f.stabilized_from_image) {
+    const Affine2d& a = *f.stabilized_from_image;
+    jf["stabilized_from_image"] = {{a(0, 0), a(0, 1), a(0, 2)}, {a(1, 0), a(1, 1), a(1, 2)}};
+  }
+  return jf.dump();
+}
+
+}  // namespace
+
+bool FrameIndexSet::Contains(int64_t index) const {
+  auto next = runs_.upper_bound(index);  // first run starting after `index`
+  if (next == runs_.begin()) return false;
+  return index <= std::prev(next)->second;
+}
+
+bool FrameIndexSet::Insert(int64_t index) {
+  auto next = runs_.upper_bound(index);
+  if (next != runs_.begin()) {
+    auto prev = std::prev(next);
+    if (index <= prev->second) return false;
+    if (index == prev->second + 1) {  // extends the run before; may join the one after
+      prev->second = index;
+      if (next != runs_.end() && next->first == index + 1) {
+        prev->second = next->second;
+        runs_.erase(next);
+      }
+      return true;
+    }
+  }
+  if (next != runs_.end() && next->first == index + 1) {  // extends the run after downwards
+    const int64_t last = next->second;
+    runs_.erase(next);
+    runs_.emplace(index, last);
+    return true;
+  }
+  runs_.emplace(index, index);
+  return true;
+}
+
+SequenceJsonWriter::SequenceJsonWriter(const std::filesystem::path& path,
+                                       const SequenceMetadata& meta)
+    : path_(path) {
+  const std::string header = JsonHeader(meta, path_);  // validate before creating any file
+  out_ = std::make_unique<AtomicFileWriter>(path_);
+  out_->stream() << header;
+}
+
+SequenceJsonWriter::~SequenceJsonWriter() = default;  // AtomicFileWriter discards if uncommitted
+
+void SequenceJsonWriter::Append(const FrameRecord& frame) {
+  if (!out_) throw Error(path_.string() + ": cannot append a frame after Commit()");
+  CheckFrameWritable(frame, static_cast<size_t>(frames_written_), seen_, path_);
+  const std::string line = JsonFrameLine(frame);
+  std::ostream& os = out_->stream();
+  os << (frames_written_ == 0 ? "\n  " : ",\n  ") << line;
+  if (!os) FailWrite(path_);
+  seen_.Insert(frame.frame_index);
+  ++frames_written_;
+}
+
+void SequenceJsonWriter::Commit() {
+  if (!out_) throw Error(path_.string() + ": Commit() called twice");
+  out_->stream() << "\n ]\n}\n";
+  out_->Commit();
+  out_.reset();
+}
+
+void WriteSequenceJson(const ShapeSequence& sequence, const std::filesystem::path& path) {
+  CheckSequenceWritable(sequence, path);  // frames first, as before streaming existed
+  SequenceJsonWriter writer(path, sequence.meta);
+  for (const FrameRecord& f : sequence.frames) writer.Append(f);
+  writer.Commit();
 }
 
 ShapeSequence ReadTrackCsv(const std::filesystem::path& path) {
@@ -507,9 +582,22 @@ ShapeSequence ReadTrackCsv(const std::filesystem::path& path) {
   if (lines.empty()) throw Error(file + ":1: empty file, expected the header line");
   const std::vector<std::string> header = CsvHeader();
   const auto head = Split(lines[0], ',');
+  if (!head.empty() && Trim(head[0]) == "image") {
+    // The still-image CSV of `expcap landmarks` (image,success,x_0..): one row an image, no
+    // frame index or time, so it is not a track.
+    throw Error(file + ":1: an image landmarks CSV (image,success,...), not a track CSV "
+                "(frame,timestamp,confidence,success,...)");
+  }
   if (head.size() != header.size()) {
-    throw Error(file + ":1: header has " + std::to_string(head.size()) + " columns, expected " +
-                std::to_string(header.size()) + " (frame,timestamp,confidence,success,x_0..x_" +
+    // Coordinates come in x/y pairs after the 4 leading columns: say how many points that is,
+    // the usual mistake being a 58- or 68-point file.
+    const std::string points =
+        head.size() > 4 && (head.size() - 4) % 2 == 0
+            ? ", i.e. " + std::to_string((head.size() - 4) / 2) + " points instead of " +
+                  std::to_string(kNumPoints)
+            : std::string();
+    throw Error(file + ":1: header has " + std::to_string(head.size()) + " columns" + points +
+                ", expected " + std::to_string(header.size()) + " (frame,timestamp,confidence,success,x_0..x_" +
                 std::to_string(kNumPoints - 1) + ",y_0..y_" + std::to_string(kNumPoints - 1) + ")");
   }
   for (size_t c = 0; c < header.size(); ++c) {
@@ -570,31 +658,53 @@ ShapeSequence ReadTrackCsv(const std::filesystem::path& path) {
   return seq;
 }
 
-void WriteTrackCsv(const ShapeSequence& sequence, const std::filesystem::path& path) {
-  CheckSequenceWritable(sequence, path);
-  std::string out;
+TrackCsvWriter::TrackCsvWriter(const std::filesystem::path& path)
+    : path_(path), out_(std::make_unique<AtomicFileWriter>(path)) {
   const std::vector<std::string> header = CsvHeader();
+  std::string line;
   for (size_t c = 0; c < header.size(); ++c) {
-    if (c) out += ',';
-    out += header[c];
+    if (c) line += ',';
+    line += header[c];
+  }
+  out_->stream() << line << '\n';
+}
+
+TrackCsvWriter::~TrackCsvWriter() = default;  // AtomicFileWriter discards if uncommitted
+
+void TrackCsvWriter::Append(const FrameRecord& f) {
+  if (!out_) throw Error(path_.string() + ": cannot append a frame after Commit()");
+  CheckFrameWritable(f, static_cast<size_t>(frames_written_), seen_, path_);
+  std::string out = std::to_string(f.frame_index);
+  out += ',' + FormatDouble(f.timestamp_s);
+  out += ',' + FormatDouble(f.confidence);
+  out += f.success ? ",1" : ",0";
+  for (int c = 0; c < 2; ++c) {
+    for (int i = 0; i < kNumPoints; ++i) {
+      out += ',';
+      // NaN (no data, only in unsuccessful rows) is written as an empty field.
+      const double v = f.shape[i][c];
+      if (!std::isnan(v)) out += FormatDouble(v);
+    }
   }
   out += '\n';
-  for (const FrameRecord& f : sequence.frames) {
-    out += std::to_string(f.frame_index);
-    out += ',' + FormatDouble(f.timestamp_s);
-    out += ',' + FormatDouble(f.confidence);
-    out += f.success ? ",1" : ",0";
-    for (int c = 0; c < 2; ++c) {
-      for (int i = 0; i < kNumPoints; ++i) {
-        out += ',';
-        // NaN (no data, only in unsuccessful rows) is written as an empty field.
-        const double v = f.shape[i][c];
-        if (!std::isnan(v)) out += FormatDouble(v);
-      }
-    }
-    out += '\n';
-  }
-  WriteFileAtomically(path, out);
+  std::ostream& os = out_->stream();
+  os << out;
+  if (!os) FailWrite(path_);
+  seen_.Insert(f.frame_index);
+  ++frames_written_;
+}
+
+void TrackCsvWriter::Commit() {
+  if (!out_) throw Error(path_.string() + ": Commit() called twice");
+  out_->Commit();
+  out_.reset();
+}
+
+void WriteTrackCsv(const ShapeSequence& sequence, const std::filesystem::path& path) {
+  CheckSequenceWritable(sequence, path);
+  TrackCsvWriter writer(path);
+  for (const FrameRecord& f : sequence.frames) writer.Append(f);
+  writer.Commit();
 }
 
 std::vector<Eigen::Vector2d> ReadPtsRaw(const std::filesystem::path& path) {

@@ -232,6 +232,11 @@ std::unique_ptr<SQLite::Database> OpenAndMigrate(const std::filesystem::path& pa
   const bool exists = std::filesystem::exists(path, ec);
   if (exists) {
     ValidateExistingFile(path, busy_timeout_ms);
+    // An empty file is an empty database to SQLite, but opening it for reading (list, show,
+    // export) must not turn a user's stray empty file into a library; only add/import may.
+    Require(create || std::filesystem::is_directory(path, ec) ||
+                std::filesystem::file_size(path, ec) != 0,
+            Refusal(path, "empty file (0 bytes), not a library"));
   } else {
     Require(create, path.string() + ": no such library (run `expcap library add` or `import` to "
                                     "create one)");

@@ -15,3 +15,7 @@ expcap_add_test(cli track SRCS track_cli_test.cc
   LINK expcap::capture expcap::landmarks expcap::samples expcap_opencv)
 add_dependencies(cli_track expcap)
 target_compile_definitions(cli_track PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")
+expcap_add_test(cli qa SRCS qa_cli_test.cc
+  LINK expcap::landmarks expcap::library expcap::samples expcap_opencv)
+add_dependencies(cli_qa expcap)
+target_compile_definitions(cli_qa PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")

@@ -163,6 +163,27 @@ TEST_F(TrackCli, TruncatedVideoDoesNotCrash) {
   }
 }
 
+TEST_F(TrackCli, CorruptPacketsAreSkippedNotFatal) {
+  const fs::path bad = Dir() / "corrupt.mp4";
+  {
+    std::ifstream in(clip_.video, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    // Scribble over a stretch in the middle of the media data (not the container header/index).
+    for (size_t i = bytes.size() * 2 / 5; i < bytes.size() * 2 / 5 + 3000 && i < bytes.size(); ++i) {
+      bytes[i] = static_cast<char>(i * 37);
+    }
+    std::ofstream(bad, std::ios::binary).write(bytes.data(), static_cast<long>(bytes.size()));
+  }
+  const fs::path json = Dir() / "corrupt.json";
+  const auto r = RunCommand(Expcap() + " track " + Q(bad) + " --init " + Q(clip_.truth_csv) +
+                            " -o " + Q(json) + " --refit-every 0");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const landmarks::ShapeSequence track = landmarks::ReadSequenceJson(json);
+  EXPECT_GE(track.frames.size(), 20u);
+  // Frames before the damage are tracked as usual.
+  for (size_t k = 0; k < 10 && k < track.frames.size(); ++k) EXPECT_TRUE(track.frames[k].success);
+}
+
 // The face leaves (frames 15-29 show only the background) and comes back: success=0 while gone,
 // success=1 again after (re-detection), no crash.
 TEST_F(TrackCli, FaceLeavesAndReturns) {

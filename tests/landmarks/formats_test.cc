@@ -3,11 +3,13 @@
 // annotations from shared/data.
 #include "expcap/landmarks/formats.h"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include <gmock/gmock.h>
@@ -375,6 +377,24 @@ TEST_F(MalformedCsv, BadHeaderIsRefused) {
   EXPECT_THAT(WithText(""), HasSubstr("track.csv:1: empty file"));
 }
 
+// A 58- or 60-point track says how many points it has; the image CSV of `expcap landmarks` says
+// what it is (before: only "header has 120 columns, expected 122").
+TEST_F(MalformedCsv, WrongPointCountAndImageCsvAreNamed) {
+  std::string h58 = "frame,timestamp,confidence,success";
+  for (int i = 0; i < 58; ++i) h58 += ",x_" + std::to_string(i);
+  for (int i = 0; i < 58; ++i) h58 += ",y_" + std::to_string(i);
+  EXPECT_THAT(WithText(h58 + "\n"), HasSubstr("header has 120 columns, i.e. 58 points instead of 59"));
+  std::string h60 = "frame,timestamp,confidence,success";
+  for (int i = 0; i < 60; ++i) h60 += ",x_" + std::to_string(i);
+  for (int i = 0; i < 60; ++i) h60 += ",y_" + std::to_string(i);
+  EXPECT_THAT(WithText(h60 + "\n"), HasSubstr("i.e. 60 points instead of 59"));
+  std::string image = "image,success";
+  for (int i = 0; i < 59; ++i) image += ",x_" + std::to_string(i);
+  for (int i = 0; i < 59; ++i) image += ",y_" + std::to_string(i);
+  EXPECT_THAT(WithText(image + "\na.png,0" + std::string(118, ',') + "\n"),
+              HasSubstr("an image landmarks CSV (image,success,...), not a track CSV"));
+}
+
 TEST_F(MalformedCsv, WrongColumnCountAndTruncationAreRefused) {
   auto lines = lines_;
   lines[2] += ",7";
@@ -443,6 +463,226 @@ TEST(FormatsWriters, FailedWriteKeepsTheEarlierFile) {
   bad.meta.settings_json = "{not json";
   EXPECT_THAT(ErrorOf([&] { WriteSequenceJson(bad, dir / "a.json"); }), HasSubstr("settings_json"));
   EXPECT_EQ(ReadText(dir / "a.json"), before);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Streaming writers
+
+// The whole-document JSON as WriteSequenceJson wrote it before the streaming writers existed
+// (all frames built as one nlohmann document, then one frame a line): the reference the streamed
+// bytes must equal.
+std::string ReferenceJson(const ShapeSequence& seq) {
+  using Json = nlohmann::json;
+  Json meta = Json::object();
+  meta["source"] = seq.meta.source;
+  meta["source_sha256"] = seq.meta.source_sha256;
+  meta["fps"] = seq.meta.fps;
+  meta["width"] = seq.meta.width;
+  meta["height"] = seq.meta.height;
+  meta["coordinate_frame"] = seq.meta.coordinate_frame;
+  meta["generator"] = seq.meta.generator;
+  if (!seq.meta.settings_json.empty()) meta["settings"] = Json::parse(seq.meta.settings_json);
+  std::string out = "{\n \"format\": \"expcap-shapes\",\n \"version\": 1,\n \"scheme\": \"expcap59\""
+                    ",\n \"metadata\": " + meta.dump() + ",\n \"frames\": [";
+  for (size_t k = 0; k < seq.frames.size(); ++k) {
+    const FrameRecord& f = seq.frames[k];
+    Json jf = Json::object();
+    jf["frame"] = f.frame_index;
+    jf["timestamp"] = f.timestamp_s;
+    jf["success"] = f.success;
+    jf["confidence"] = f.confidence;
+    Json points = Json::array();
+    bool any = false;
+    for (int i = 0; i < kNumPoints; ++i) {
+      Json p = Json::array();
+      for (int c = 0; c < 2; ++c) {
+        if (std::isfinite(f.shape[i][c])) {
+          p.push_back(f.shape[i][c]);
+          any = true;
+        } else {
+          p.push_back(nullptr);
+        }
+      }
+      points.push_back(p);
+    }
+    jf["points"] = any ? points : Json(nullptr);
+    if (!f.point_confidence.empty()) jf["point_confidence"] = f.point_confidence;
+    if (f.stabilized_from_image) {
+      const Affine2d& a = *f.stabilized_from_image;
+      jf["stabilized_from_image"] = {{a(0, 0), a(0, 1), a(0, 2)}, {a(1, 0), a(1, 1), a(1, 2)}};
+    }
+    out += (k == 0 ? "\n  " : ",\n  ") + jf.dump();
+  }
+  return out + "\n ]\n}\n";
+}
+
+// Files in `dir` (to see that no temporary file is left behind).
+std::vector<std::string> FilesIn(const std::filesystem::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    names.push_back(e.path().filename().string());
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+TEST(StreamingWriters, StreamedBytesEqualWholeSequenceWriters) {
+  std::mt19937_64 rng(20261212);
+  TempDir dir;
+  for (int trial = 0; trial < 30; ++trial) {
+    const ShapeSequence seq = RandomSequence(rng, /*with_json_extras=*/true);
+    WriteSequenceJson(seq, dir / "whole.json");
+    WriteTrackCsv(seq, dir / "whole.csv");
+    SequenceJsonWriter json(dir / "streamed.json", seq.meta);
+    TrackCsvWriter csv(dir / "streamed.csv");
+    for (const FrameRecord& f : seq.frames) {
+      json.Append(f);
+      csv.Append(f);
+    }
+    EXPECT_EQ(json.frames_written(), static_cast<int64_t>(seq.frames.size()));
+    json.Commit();
+    csv.Commit();
+    const std::string streamed_json = ReadText(dir / "streamed.json");
+    ASSERT_EQ(streamed_json, ReadText(dir / "whole.json")) << "trial " << trial;
+    ASSERT_EQ(streamed_json, ReferenceJson(seq)) << "trial " << trial;
+    ASSERT_EQ(ReadText(dir / "streamed.csv"), ReadText(dir / "whole.csv")) << "trial " << trial;
+    ExpectSameFrames(ReadSequenceJson(dir / "streamed.json"), seq);
+    ExpectSameFrames(ReadTrackCsv(dir / "streamed.csv"), seq);
+  }
+  // No frame at all: a valid, empty track.
+  ShapeSequence empty;
+  SequenceJsonWriter json(dir / "empty.json", empty.meta);
+  json.Commit();
+  EXPECT_EQ(ReadText(dir / "empty.json"), ReferenceJson(empty));
+  EXPECT_TRUE(ReadSequenceJson(dir / "empty.json").frames.empty());
+}
+
+TEST(StreamingWriters, UncommittedWriterLeavesTheTargetUntouched) {
+  std::mt19937_64 rng(7);
+  TempDir dir;
+  const ShapeSequence earlier = RandomSequence(rng, true);
+  WriteSequenceJson(earlier, dir / "t.json");
+  WriteTrackCsv(earlier, dir / "t.csv");
+  const std::string json_before = ReadText(dir / "t.json");
+  const std::string csv_before = ReadText(dir / "t.csv");
+  const std::vector<std::string> files_before = FilesIn(dir.path());
+  const ShapeSequence later = RandomSequence(rng, true);
+  {
+    SequenceJsonWriter json(dir / "t.json", later.meta);
+    TrackCsvWriter csv(dir / "t.csv");
+    for (const FrameRecord& f : later.frames) {
+      json.Append(f);
+      csv.Append(f);
+    }
+    // Destroyed without Commit(): the run failed midway.
+  }
+  EXPECT_EQ(ReadText(dir / "t.json"), json_before);
+  EXPECT_EQ(ReadText(dir / "t.csv"), csv_before);
+  EXPECT_EQ(FilesIn(dir.path()), files_before);  // temporary files removed
+  // The same when an error unwinds through the writer.
+  EXPECT_THROW(
+      {
+        SequenceJsonWriter json(dir / "t.json", later.meta);
+        json.Append(later.frames[0]);
+        throw Error("tracking failed");
+      },
+      Error);
+  EXPECT_EQ(ReadText(dir / "t.json"), json_before);
+  EXPECT_EQ(FilesIn(dir.path()), files_before);
+  // A new target that was never committed does not appear at all.
+  { TrackCsvWriter csv(dir / "new.csv"); }
+  EXPECT_FALSE(std::filesystem::exists(dir / "new.csv"));
+}
+
+TEST(StreamingWriters, InvalidFramesAreRefusedAndNothingOfThemIsWritten) {
+  TempDir dir;
+  FrameRecord good;
+  good.frame_index = 3;
+  good.timestamp_s = 0.1;
+  good.success = true;
+  good.confidence = 1.0;
+  good.shape = Shape::Zero();
+  SequenceJsonWriter json(dir / "a.json", SequenceMetadata{});
+  TrackCsvWriter csv(dir / "a.csv");
+  json.Append(good);
+  csv.Append(good);
+
+  FrameRecord bad = good;
+  bad.frame_index = 4;
+  bad.shape[7].x() = kNaN;  // successful frame with a NaN point
+  EXPECT_THAT(ErrorOf([&] { json.Append(bad); }),
+              HasSubstr("a.json: cannot write frames[1] (frame 4): point 7 is not finite"));
+  EXPECT_THAT(ErrorOf([&] { csv.Append(bad); }), HasSubstr("point 7 is not finite"));
+  bad = good;  // duplicate of frame 3
+  EXPECT_THAT(ErrorOf([&] { json.Append(bad); }), HasSubstr("frames[1] (frame 3): duplicate frame index"));
+  EXPECT_THAT(ErrorOf([&] { csv.Append(bad); }), HasSubstr("duplicate frame index"));
+  bad.frame_index = -1;
+  EXPECT_THAT(ErrorOf([&] { json.Append(bad); }), HasSubstr("negative frame index"));
+  bad.frame_index = 5;
+  bad.confidence = 1.5;
+  EXPECT_THAT(ErrorOf([&] { json.Append(bad); }), HasSubstr("confidence 1.5 outside [0, 1]"));
+  bad.confidence = 0.5;
+  bad.timestamp_s = std::numeric_limits<double>::infinity();
+  EXPECT_THAT(ErrorOf([&] { csv.Append(bad); }), HasSubstr("timestamp is not finite"));
+  bad.timestamp_s = 0.2;
+  bad.point_confidence = {0.5, 0.5};
+  EXPECT_THAT(ErrorOf([&] { json.Append(bad); }), HasSubstr("point_confidence has 2 values"));
+  bad.point_confidence.clear();
+  bad.stabilized_from_image = IdentityAffine();
+  (*bad.stabilized_from_image)(0, 2) = kNaN;
+  EXPECT_THAT(ErrorOf([&] { json.Append(bad); }), HasSubstr("stabilized_from_image is not finite"));
+
+  // The refused records left no trace: the file holds exactly the accepted frames, and frame 5
+  // (refused above, so never marked as seen) can still be written.
+  FrameRecord next = good;
+  next.frame_index = 5;
+  json.Append(next);
+  csv.Append(next);
+  json.Commit();
+  csv.Commit();
+  ShapeSequence expected;
+  expected.frames = {good, next};
+  EXPECT_EQ(ReadText(dir / "a.json"), ReferenceJson(expected));
+  ExpectSameFrames(ReadTrackCsv(dir / "a.csv"), expected);
+  EXPECT_THAT(ErrorOf([&] { json.Append(next); }), HasSubstr("after Commit()"));
+  EXPECT_THAT(ErrorOf([&] { csv.Commit(); }), HasSubstr("Commit() called twice"));
+}
+
+TEST(StreamingWriters, BadMetadataOrFolderIsRefusedBeforeAnyFileExists) {
+  TempDir dir;
+  SequenceMetadata meta;
+  meta.settings_json = "{not json";
+  EXPECT_THAT(ErrorOf([&] { SequenceJsonWriter w(dir / "a.json", meta); }), HasSubstr("settings_json"));
+  meta = SequenceMetadata{};
+  meta.coordinate_frame = "screen";
+  EXPECT_THAT(ErrorOf([&] { SequenceJsonWriter w(dir / "a.json", meta); }),
+              HasSubstr("unknown coordinate frame 'screen'"));
+  meta = SequenceMetadata{};
+  meta.scheme = "ibug68";
+  EXPECT_THAT(ErrorOf([&] { SequenceJsonWriter w(dir / "a.json", meta); }), HasSubstr("cannot write scheme"));
+  EXPECT_THAT(ErrorOf([&] { TrackCsvWriter w(dir / "missing" / "a.csv"); }),
+              HasSubstr("folder missing or not writable"));
+  EXPECT_TRUE(FilesIn(dir.path()).empty());
+}
+
+TEST(StreamingWriters, FrameIndexSetAgreesWithAPlainSet) {
+  // Out-of-order, clustered indices exercise every merge of runs.
+  std::mt19937_64 rng(3);
+  std::uniform_int_distribution<int64_t> index(0, 200);
+  FrameIndexSet runs;
+  std::set<int64_t> plain;
+  for (int k = 0; k < 2000; ++k) {
+    const int64_t i = index(rng);
+    ASSERT_EQ(runs.Contains(i), plain.count(i) == 1) << "index " << i;
+    ASSERT_EQ(runs.Insert(i), plain.insert(i).second) << "index " << i;
+    ASSERT_TRUE(runs.Contains(i));
+  }
+  for (int64_t i = -5; i < 210; ++i) EXPECT_EQ(runs.Contains(i), plain.count(i) == 1) << i;
+  FrameIndexSet extremes;
+  EXPECT_TRUE(extremes.Insert(std::numeric_limits<int64_t>::max()));
+  EXPECT_TRUE(extremes.Insert(0));
+  EXPECT_FALSE(extremes.Insert(std::numeric_limits<int64_t>::max()));
+  EXPECT_FALSE(extremes.Contains(1));
 }
 
 // ---------------------------------------------------------------------------------------------

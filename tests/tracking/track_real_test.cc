@@ -1,7 +1,7 @@
 // The tracker on a real recording (shared data, skipped when absent): --init auto, then every frame
 // compared with dlib's per-frame fit (DlibTrackVideo), the only reference these clips have.
 // Threshold: dlib itself is ~1.6 % IOD from hand annotations on talking faces, so two good
-// trackers can disagree by about twice that; we measured 2.1 % mean, 3.7 % p95 over the whole of
+// trackers can disagree by about twice that; we measured 2.0 % mean, 3.1 % p95 over the whole of
 // cap13_edit2 (bench/README.md) and require mean < 3 % and under 2 % of frames beyond 10 %.
 #include <gtest/gtest.h>
 

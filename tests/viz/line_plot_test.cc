@@ -321,6 +321,40 @@ TEST(LinePlot, SvgIsWellFormedXmlContainingTheSeries) {
   EXPECT_THAT(svg, HasSubstr("rotate(-90)"));  // vertical y-axis title
 }
 
+// A title too long for the width (compare puts two file names in it) is shrunk and wrapped onto
+// more lines; before, it was centred and ran off both sides of the image.
+TEST(LinePlot, LongTitleStaysInsideTheImage) {
+  LinePlot plot;
+  plot.title = "a_rather_long_track_file_name.csv vs another_long_reference_name.json: mean 12.86 %, "
+               "p95 15.95 %, 0 of 30 frames failed";
+  Panel p;
+  p.series.push_back(Constant("a", 1.0, kRed));
+  plot.panels.push_back(p);
+  LinePlotOptions o;
+  o.width = 500;
+  const cv::Mat img = RenderLinePlotPng(plot, o);
+  LinePlot untitled = plot;
+  untitled.title.clear();
+  const cv::Mat bare = RenderLinePlotPng(untitled, o);
+  // Title rows: everything above the first panel that the untitled plot does not have.
+  const int title_rows = img.rows - bare.rows + 20;
+  ASSERT_GT(title_rows, 30);
+  int dark_rows = 0;
+  for (int y = 0; y < title_rows; ++y) {
+    bool dark = false;
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Vec3b px = img.at<cv::Vec3b>(y, x);
+      if (px[0] < 128 && px[1] < 128 && px[2] < 128) {
+        dark = true;
+        // No text in the outermost 4 columns on either side: nothing was cut off.
+        EXPECT_TRUE(x >= 4 && x < img.cols - 4) << "title text at column " << x << ", row " << y;
+      }
+    }
+    dark_rows += dark;
+  }
+  EXPECT_GT(dark_rows, 15);  // at least two lines of text of about 10 px each
+}
+
 TEST(LinePlot, WriteChoosesTheFormatByExtensionAndRefusesOthers) {
   TempDir dir;
   LinePlot plot;

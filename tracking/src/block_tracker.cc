@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/LU>
 #include <opencv2/imgproc.hpp>
 
 #include "expcap/base/error.h"
@@ -122,17 +123,40 @@ BlockTracker::BlockTracker(const BlockTrackerOptions& options) : options_(option
   options_.Check();
 }
 
-cv::Mat BlockTracker::ToGray(const cv::Mat& frame) const {
+cv::Mat BlockTracker::ToGray(const cv::Mat& frame, bool face_region_only) {
   Require(!frame.empty(), "tracker: empty frame");
   if (frame.type() == CV_8UC1) return frame;
   Require(frame.type() == CV_8UC3, "tracker: frames must be 8-bit BGR or gray");
-  cv::Mat gray;
-  cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
-  return gray;
+  if (!face_region_only || gray_.size() != frame.size() || !last_shape_.AllFinite()) {
+    cv::cvtColor(frame, gray_, cv::COLOR_BGR2GRAY);
+    return gray_;
+  }
+  // Only the pixels any block or window can reach this frame: the last shape's box grown by the
+  // largest window (in stabilised pixels, times the stabilising scale) and the reference search.
+  // Converting a face region instead of a 720p frame saves most of the grey conversion.
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const auto& p : last_shape_.points) {
+    x0 = std::min(x0, p.x());
+    y0 = std::min(y0, p.y());
+    x1 = std::max(x1, p.x());
+    y1 = std::max(y1, p.y());
+  }
+  const double scale = std::sqrt(std::abs(image_from_stab_.leftCols<2>().determinant()));
+  const double margin =
+      2.0 * (std::max(scale, 1.0) * (options_.match.window() + 2) + options_.reference_search) + 4;
+  const cv::Rect roi =
+      cv::Rect(cv::Point(static_cast<int>(x0 - margin), static_cast<int>(y0 - margin)),
+               cv::Point(static_cast<int>(x1 + margin) + 1, static_cast<int>(y1 + margin) + 1)) &
+      cv::Rect(0, 0, frame.cols, frame.rows);
+  if (roi.area() > 0) {
+    cv::Mat dst = gray_(roi);
+    cv::cvtColor(frame(roi), dst, cv::COLOR_BGR2GRAY);
+  }
+  return gray_;
 }
 
 void BlockTracker::Start(const cv::Mat& frame, const landmarks::Shape& shape_in_image) {
-  const cv::Mat gray = ToGray(frame);
+  const cv::Mat gray = ToGray(frame, false).clone();
   size_ = gray.size();
   for (int i = 0; i < kNumPoints; ++i) {
     const Eigen::Vector2d& p = shape_in_image[i];
@@ -176,6 +200,8 @@ void BlockTracker::Start(const cv::Mat& frame, const landmarks::Shape& shape_in_
     reference_velocity_[j].setZero();
   }
   last_confidence_.fill(1.0);
+  last_first_ncc_.fill(1.0);
+  fit_bias_valid_ = false;
   started_ = true;
   lost_ = false;
 }
@@ -229,12 +255,13 @@ void BlockTracker::UpdateTemplates(const cv::Mat& gray, const Affine2d& image_fr
 
 TrackStep BlockTracker::Track(const cv::Mat& frame) {
   if (!started_ || lost_) throw std::logic_error("BlockTracker::Track before Start or when lost");
-  const cv::Mat gray = ToGray(frame);
+  const cv::Mat gray = ToGray(frame, true);
   Require(gray.size() == size_, "tracker: frame size changed from " + std::to_string(size_.width) +
                                     "x" + std::to_string(size_.height) + " to " +
                                     std::to_string(gray.cols) + "x" + std::to_string(gray.rows));
   TrackStep step;
   std::array<double, kNumPoints> ncc{};
+  std::array<double, kNumPoints> first_ncc{};
   double sum_first_ncc = 0.0;
 
   // Step 2: the inner eye corners, matched in the previous frame's stabilised frame (so their
@@ -271,6 +298,7 @@ TrackStep BlockTracker::Track(const cv::Mat& frame) {
     const PointMatch r = MatchPoint(gray, p, image_from_stab, p.in_stab, options_.match.search);
     new_in_stab[static_cast<size_t>(i)] = r.position;
     ncc[static_cast<size_t>(i)] = r.ncc;
+    first_ncc[static_cast<size_t>(i)] = r.first_ncc;
     sum_first_ncc += r.first_ncc;
     step.evaluations += r.evaluations;
   }
@@ -323,6 +351,7 @@ TrackStep BlockTracker::Track(const cv::Mat& frame) {
       if (off.norm() > tol) {
         new_in_stab[k] = first_shape_[i] + med + off * (tol / off.norm());
         ncc[k] *= 0.5;  // implausible: report low confidence
+        first_ncc[k] = -1.0;  // and never trusted over the refit
       }
     }
   }
@@ -368,6 +397,7 @@ TrackStep BlockTracker::Track(const cv::Mat& frame) {
   UpdateTemplates(gray, image_from_stab_);
   last_shape_ = step.shape_in_image;
   last_confidence_ = step.point_confidence;
+  last_first_ncc_ = first_ncc;
   step.stabilized_from_image = stab_from_image;
   step.success = true;
   return step;
@@ -376,37 +406,57 @@ TrackStep BlockTracker::Track(const cv::Mat& frame) {
 int BlockTracker::Correct(const cv::Mat& frame, const landmarks::Shape& fit_in_image,
                           double tolerance_iod, double confident, double far_tolerance_iod) {
   if (!started_ || lost_ || !fit_in_image.AllFinite()) return 0;
-  const cv::Mat gray = ToGray(frame);
+  const cv::Mat gray = ToGray(frame, true);  // the frame just tracked: its face region suffices
   Require(gray.size() == size_, "tracker: frame size changed on correction");
   const Affine2d stab_from_image = landmarks::Inverse(image_from_stab_);
   const double iod = first_shape_.InterOcularDistance();
   const BlockMatchOptions& m = options_.match;
   const bool pyramid = m.strategy == SearchStrategy::kPyramid;
+  const RefitBiasOptions& b = options_.refit_bias;
+  const bool learn_all = b.enabled && !fit_bias_valid_;
   int moved = 0;
   for (int i = 0; i < kNumPoints; ++i) {
     if (IsReference(i)) continue;
-    PointState& p = points_[static_cast<size_t>(i)];
+    const size_t k = static_cast<size_t>(i);
+    PointState& p = points_[k];
     const Eigen::Vector2d fit = landmarks::Apply(stab_from_image, fit_in_image[i]);
-    const double tol = (last_confidence_[static_cast<size_t>(i)] >= confident ? far_tolerance_iod
-                                                                              : tolerance_iod) *
-                       iod;
-    if ((fit - p.in_stab).norm() <= tol) continue;
-    p.in_stab = fit;
+    Eigen::Vector2d& bias = fit_bias_in_stab_[k];
+    if (learn_all) {
+      // First fit since Start/Reacquire: the points are as good as they will ever be (a couple of
+      // frames after the given ones), so their whole disagreement with the fit is the fit's style.
+      bias = p.in_stab - fit;
+      continue;
+    }
+    if (b.enabled && last_first_ncc_[k] >= b.learn_ncc) {
+      // The first-frame block matches: the point sits where its given position's appearance is,
+      // so the disagreement with the fit is (mostly) the fit's error on this face and expression.
+      const Eigen::Vector2d d = p.in_stab - fit - bias;
+      const double lim = b.max_step_iod * iod;
+      bias += b.learn_rate * (d.norm() > lim ? Eigen::Vector2d(d * (lim / d.norm())) : d);
+    }
+    const Eigen::Vector2d target = b.enabled ? Eigen::Vector2d(fit + bias) : fit;
+    const double tol = (last_confidence_[k] >= confident ? far_tolerance_iod : tolerance_iod) * iod;
+    const double dist = (target - p.in_stab).norm();
+    if (dist <= tol) continue;
+    // Move onto the target, or part way (blend), but always at least inside the tolerance.
+    const double w = std::max(b.enabled ? b.blend : 1.0, 1.0 - tol / dist);
+    p.in_stab += w * (target - p.in_stab);
     p.velocity.setZero();
     SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, m.block), m.block, &p.prev);
     if (pyramid) {
       SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, HalfBlock(m), 2.0), HalfBlock(m),
                   &p.prev_half);
     }
-    last_shape_[i] = fit_in_image[i];
+    last_shape_[i] = landmarks::Apply(image_from_stab_, p.in_stab);
     ++moved;
   }
+  if (learn_all) fit_bias_valid_ = true;
   return moved;
 }
 
 TrackStep BlockTracker::Reacquire(const cv::Mat& frame, const landmarks::Shape& shape_in_image) {
   if (!started_) throw std::logic_error("BlockTracker::Reacquire before Start");
-  const cv::Mat gray = ToGray(frame);
+  const cv::Mat gray = ToGray(frame, false);
   Require(gray.size() == size_, "tracker: frame size changed on re-acquisition");
   Require(shape_in_image.AllFinite(), "tracker: re-detected points are not finite");
   const Affine2d stab_from_image = SimilarityFromTwoPoints(
@@ -433,6 +483,8 @@ TrackStep BlockTracker::Reacquire(const cv::Mat& frame, const landmarks::Shape& 
   }
   step.confidence = sum / kNumPoints;
   last_confidence_ = step.point_confidence;
+  last_first_ncc_.fill(-1.0);
+  fit_bias_valid_ = false;  // the re-detected points are the detector's: re-learn its offset
   step.shape_in_image = shape_in_image;
   step.stabilized_from_image = stab_from_image;
   step.success = true;

@@ -47,8 +47,11 @@ std::shared_ptr<const dlib::shape_predictor> LoadShapePredictor(const std::files
   try {
     dlib::deserialize(path.string()) >> *model;
   } catch (const std::exception& e) {
+    // dlib's message spans several lines; its first says what failed, and an error is one line.
+    const std::string what = e.what();
     throw Error("cannot read dlib shape predictor model '" + path.string() +
-                "' (corrupt or not a dlib model; reinstall libdlib-data): " + e.what());
+                "' (corrupt or not a dlib model; reinstall libdlib-data): " +
+                what.substr(0, what.find('\n')));
   }
   if (model->num_parts() != static_cast<unsigned long>(lm::kNumIbugPoints)) {
     throw Error("dlib model '" + path.string() + "' predicts " + std::to_string(model->num_parts()) +

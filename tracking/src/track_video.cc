@@ -81,6 +81,15 @@ void TrackVideoOptions::Check() const {
           "max_frames must be -1 (all) or >= 1, got " + std::to_string(max_frames));
 }
 
+landmarks::SequenceMetadata TrackMetadata(const capture::SourceInfo& info) {
+  landmarks::SequenceMetadata meta;
+  meta.source = info.path;
+  meta.fps = info.fps;
+  meta.width = info.width;
+  meta.height = info.height;
+  return meta;
+}
+
 landmarks::ShapeSequence TrackVideo(capture::FrameSource& source,
                                     const std::optional<landmarks::Shape>& first_shape_in_image,
                                     const Redetector& redetect, const TrackVideoOptions& options,
@@ -89,11 +98,27 @@ landmarks::ShapeSequence TrackVideo(capture::FrameSource& source,
   options.Check();
   const capture::SourceInfo& info = source.info();
   landmarks::ShapeSequence seq;
-  seq.meta.source = info.path;
-  seq.meta.fps = info.fps;
-  seq.meta.width = info.width;
-  seq.meta.height = info.height;
+  seq.meta = TrackMetadata(info);
   if (info.frame_count > 0) seq.frames.reserve(static_cast<size_t>(info.frame_count));
+  const FrameObserver collect = [&](const capture::Frame& frame,
+                                    const landmarks::FrameRecord& record) {
+    if (observer) observer(frame, record);
+    seq.frames.push_back(record);
+  };
+  const TrackVideoStats stats = TrackVideoStreaming(source, first_shape_in_image, redetect,
+                                                    options, collect, std::move(progress), refit);
+  if (stats_out) *stats_out = stats;
+  return seq;
+}
+
+TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
+                                    const std::optional<landmarks::Shape>& first_shape_in_image,
+                                    const Redetector& redetect, const TrackVideoOptions& options,
+                                    const FrameObserver& observer, ProgressFn progress,
+                                    const Refitter& refit) {
+  options.Check();
+  Require(static_cast<bool>(observer), "TrackVideoStreaming: no observer for the records");
+  const capture::SourceInfo& info = source.info();
   TrackVideoStats stats;
   const int64_t total =
       options.max_frames > 0 && (info.frame_count < 0 || options.max_frames < info.frame_count)
@@ -140,11 +165,7 @@ landmarks::ShapeSequence TrackVideo(capture::FrameSource& source,
   first_step.shape_in_image = first;
   first_step.point_confidence.fill(1.0);
   first_step.confidence = 1.0;
-  {
-    const landmarks::FrameRecord r = RecordOf(frame, first_step);
-    if (observer) observer(frame, r);
-    seq.frames.push_back(r);
-  }
+  observer(frame, RecordOf(frame, first_step));
   ++stats.tracked;
   ReportProgress(progress, 1, total);
 
@@ -212,13 +233,10 @@ landmarks::ShapeSequence TrackVideo(capture::FrameSource& source,
     } else {
       ++stats.lost;
     }
-    const landmarks::FrameRecord r = RecordOf(frame, step);
-    if (observer) observer(frame, r);
-    seq.frames.push_back(r);
+    observer(frame, RecordOf(frame, step));
     ReportProgress(progress, stats.frames, total);
   }
-  if (stats_out) *stats_out = stats;
-  return seq;
+  return stats;
 }
 
 }  // namespace expcap::tracking

@@ -90,13 +90,14 @@ void Validate(const LinePlot& plot) {
       for (const auto& [from, to] : sp.ranges) {
         Require(std::isfinite(from) && std::isfinite(to) && from <= to,
                 "line plot spans '" + sp.label + "': each range needs finite x_from <= x_to");
+        any_point = true;  // a plot of nothing but spans (e.g. every frame failed) says something
       }
     }
     if (p.y_min && p.y_max) {
       Require(*p.y_min < *p.y_max, "line plot panel '" + p.y_title + "': y_min must be below y_max");
     }
   }
-  Require(any_point, "line plot '" + plot.title + "': no finite data point in any series");
+  Require(any_point, "line plot '" + plot.title + "': no finite data point in any series, no span");
   if (plot.x_min && plot.x_max) {
     Require(*plot.x_min < *plot.x_max, "line plot '" + plot.title + "': x_min must be below x_max");
   }
@@ -109,6 +110,17 @@ Range XRange(const LinePlot& plot) {
     for (const Series& s : p.series) {
       for (size_t i = 0; i < s.x.size(); ++i) {
         if (std::isfinite(s.y[i])) Extend(r, any, s.x[i]);
+      }
+    }
+  }
+  // No finite data point: the spans alone give the x range.
+  const bool from_data = any;
+  for (const Panel& p : plot.panels) {
+    for (const XSpans& sp : p.spans) {
+      for (const auto& [from, to] : sp.ranges) {
+        if (from_data) break;
+        Extend(r, any, from);
+        Extend(r, any, to);
       }
     }
   }
@@ -160,11 +172,43 @@ struct Layout {
   double s = 1;  // font/stroke scale
   double left = 0, right = 0, top = 0, bottom = 0, gap = 0, panel_h = 0;
   double title_px = 0, label_px = 0, tick_px = 0, legend_px = 0;
+  std::vector<std::string> title_lines;  // the title, shrunk and wrapped to fit the width
   cv::Rect2d PanelRect(size_t k) const {
     return {left, top + static_cast<double>(k) * (panel_h + gap),
             static_cast<double>(width) - left - right, panel_h};
   }
 };
+
+// A long title (compare names two files) is drawn smaller, down to 12 px at scale 1, and then
+// broken at spaces into as many lines as it needs, so that no part of it falls off the image.
+void FitTitle(const std::string& title, double max_width, double s, double* size_px,
+              std::vector<std::string>* lines) {
+  lines->clear();
+  *size_px = 16 * s;
+  if (title.empty()) return;
+  const double width = TextExtent(title, *size_px).width;
+  if (width <= max_width) {
+    lines->push_back(title);
+    return;
+  }
+  *size_px = std::max(12 * s, *size_px * max_width / width);
+  std::string line;
+  size_t start = 0;
+  while (start < title.size()) {
+    size_t end = title.find(' ', start);
+    if (end == std::string::npos) end = title.size();
+    const std::string word = title.substr(start, end - start);
+    const std::string candidate = line.empty() ? word : line + " " + word;
+    if (!line.empty() && TextExtent(candidate, *size_px).width > max_width) {
+      lines->push_back(line);
+      line = word;
+    } else {
+      line = candidate;
+    }
+    start = end + 1;
+  }
+  if (!line.empty()) lines->push_back(line);
+}
 
 Layout MakeLayout(const LinePlot& plot, const LinePlotOptions& o) {
   Layout l;
@@ -176,7 +220,9 @@ Layout MakeLayout(const LinePlot& plot, const LinePlotOptions& o) {
   l.width = o.width;
   l.left = 92 * l.s;
   l.right = 28 * l.s;
-  l.top = (plot.title.empty() ? 20 : 50) * l.s;
+  FitTitle(plot.title, l.width - 2 * l.right, l.s, &l.title_px, &l.title_lines);
+  const double extra_lines = l.title_lines.empty() ? 0.0 : static_cast<double>(l.title_lines.size() - 1);
+  l.top = (l.title_lines.empty() ? 20 : 50) * l.s + 1.6 * l.title_px * extra_lines;
   l.bottom = 62 * l.s;
   l.gap = 24 * l.s;
   l.panel_h = o.panel_height;
@@ -190,8 +236,9 @@ Colour SeriesColour(const Series& s, int k) { return s.colour ? *s.colour : Pale
 void DrawPlot(const LinePlot& plot, const LinePlotOptions& o, Canvas& c) {
   const Layout l = MakeLayout(plot, o);
   c.FillRect({0, 0, static_cast<double>(l.width), static_cast<double>(l.height)}, kWhite);
-  if (!plot.title.empty()) {
-    c.Text(plot.title, {l.width / 2.0, 16 * l.s}, l.title_px, kBlack, HAlign::kCentre, VAlign::kTop);
+  for (size_t k = 0; k < l.title_lines.size(); ++k) {
+    c.Text(l.title_lines[k], {l.width / 2.0, 16 * l.s + 1.6 * l.title_px * static_cast<double>(k)},
+           l.title_px, kBlack, HAlign::kCentre, VAlign::kTop);
   }
   const Range xr = XRange(plot);
   const double x_step = NiceStep(xr.hi - xr.lo, std::max(3, static_cast<int>(l.width / (110 * l.s))));

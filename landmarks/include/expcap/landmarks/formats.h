@@ -18,16 +18,82 @@
 // back to the same double, so write-then-read is bit-exact.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
+#include <map>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
 
 #include "expcap/landmarks/shape.h"
 
+namespace expcap {
+class AtomicFileWriter;
+}  // namespace expcap
+
 namespace expcap::landmarks {
 
 inline constexpr int kJsonFormatVersion = 1;
+
+// Frame indices seen so far by a streaming writer, as merged runs [first, last], so that checking
+// for a duplicate costs O(1) memory for the usual increasing track, not one entry per frame.
+class FrameIndexSet {
+ public:
+  bool Contains(int64_t index) const;
+  // False (and no change) if `index` was already inserted.
+  bool Insert(int64_t index);
+
+ private:
+  std::map<int64_t, int64_t> runs_;  // first -> last, disjoint and not adjacent
+};
+
+// Streaming writers: the header goes out at construction, one frame per Append() (validated as
+// the whole-sequence writers do, so nothing the readers would refuse is written), and Commit()
+// renames the finished file onto the target. Until Commit() succeeds the target is untouched: a
+// writer destroyed without it (an error midway) removes its temporary file. Output is byte for
+// byte that of WriteSequenceJson / WriteTrackCsv for the same frames, which use these writers.
+// Memory does not grow with the number of frames (for increasing frame indices).
+class SequenceJsonWriter {
+ public:
+  // Throws Error for metadata WriteSequenceJson refuses (scheme, coordinate frame, settings that
+  // are not JSON) or a target folder that is missing or not writable.
+  SequenceJsonWriter(const std::filesystem::path& path, const SequenceMetadata& meta);
+  ~SequenceJsonWriter();
+  SequenceJsonWriter(const SequenceJsonWriter&) = delete;
+  SequenceJsonWriter& operator=(const SequenceJsonWriter&) = delete;
+
+  // Throws Error naming the frame for a record WriteSequenceJson refuses (nothing is written).
+  void Append(const FrameRecord& frame);
+  // Closes the frame list and replaces the target. Throws Error on I/O failure. Once only.
+  void Commit();
+  int64_t frames_written() const { return frames_written_; }
+
+ private:
+  std::filesystem::path path_;
+  std::unique_ptr<AtomicFileWriter> out_;
+  FrameIndexSet seen_;
+  int64_t frames_written_ = 0;
+};
+
+// Track CSV (point-scheme.md), streaming; see SequenceJsonWriter.
+class TrackCsvWriter {
+ public:
+  explicit TrackCsvWriter(const std::filesystem::path& path);
+  ~TrackCsvWriter();
+  TrackCsvWriter(const TrackCsvWriter&) = delete;
+  TrackCsvWriter& operator=(const TrackCsvWriter&) = delete;
+
+  void Append(const FrameRecord& frame);
+  void Commit();
+  int64_t frames_written() const { return frames_written_; }
+
+ private:
+  std::filesystem::path path_;
+  std::unique_ptr<AtomicFileWriter> out_;
+  FrameIndexSet seen_;
+  int64_t frames_written_ = 0;
+};
 
 ShapeSequence ReadSequenceJson(const std::filesystem::path& path);
 void WriteSequenceJson(const ShapeSequence& sequence, const std::filesystem::path& path);

@@ -42,7 +42,7 @@ struct BlockTrackerOptions {
   bool mask_background = true;
   // First-frame template: searched within +-anchor_radius px of the previous-frame match; used
   // when its NCC is at least anchor_min_ncc.
-  int anchor_radius = 2;
+  int anchor_radius = 1;
   double anchor_min_ncc = 0.75;
   // Part constraint: a point whose best NCC is below this moves with its part instead.
   double min_point_ncc = 0.4;
@@ -126,7 +126,8 @@ class BlockTracker {
   PointMatch MatchPoint(const cv::Mat& gray, PointState& p, const landmarks::Affine2d& image_from_frame,
                         const Eigen::Vector2d& centre_in_frame, int search);
   void UpdateTemplates(const cv::Mat& gray, const landmarks::Affine2d& image_from_stab);
-  cv::Mat ToGray(const cv::Mat& frame) const;
+  // Grey version of `frame` in gray_ (whole frame, or only the face region around the last shape).
+  cv::Mat ToGray(const cv::Mat& frame, bool face_region_only);
 
   BlockTrackerOptions options_;
   bool started_ = false;
@@ -140,7 +141,7 @@ class BlockTracker {
   std::array<Eigen::Vector2d, 2> reference_velocity_;
   std::vector<PointState> points_;
   std::array<double, landmarks::kNumPoints> last_confidence_{};
-  cv::Mat gray_;  // scratch
+  cv::Mat gray_;  // grey conversion buffer, frame size
 };
 
 // The similarity mapping image points (a_now, b_now) onto (a_ref, b_ref) (stabilized_from_image

@@ -1,5 +1,6 @@
 // Tracking a whole video with the block-matching tracker (paper 6.1): frames are streamed from a
-// FrameSource one at a time (memory does not grow with the video, only the 59-point records do),
+// FrameSource one at a time, and TrackVideoStreaming hands each 59-point record on as soon as it
+// is made, so memory does not grow with the video (TrackVideo collects the records in memory),
 // the face is segmented by colour (6.1 step 1, capture/skin_segmentation.h) to notice when it is
 // gone, and a lost face is re-detected every few frames and handed back to the tracker.
 #pragma once
@@ -60,6 +61,19 @@ using Refitter = std::function<std::optional<landmarks::Shape>(const cv::Mat& bg
 // Called for every frame with its record, in order (for an overlay video, a live view...).
 using FrameObserver =
     std::function<void(const capture::Frame& frame, const landmarks::FrameRecord& record)>;
+
+// Metadata of a track of `source`: its path, fps and frame size (generator and settings are the
+// caller's).
+landmarks::SequenceMetadata TrackMetadata(const capture::SourceInfo& info);
+
+// Tracks `source` as TrackVideo does, but keeps nothing per frame: every record goes to `observer`
+// (required; e.g. streaming writers, landmarks/formats.h) in frame order as soon as it is made, so
+// memory stays flat with video length. An exception from `observer` stops tracking and propagates.
+TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
+                                    const std::optional<landmarks::Shape>& first_shape_in_image,
+                                    const Redetector& redetect, const TrackVideoOptions& options,
+                                    const FrameObserver& observer, ProgressFn progress = {},
+                                    const Refitter& refit = {});
 
 // Tracks `source` from `first_shape_in_image` (the first frame's points; if nullopt, `redetect`
 // finds them, and no face is an Error naming the video). Throws expcap::Error for bad initial

@@ -71,7 +71,8 @@ struct LinePlotOptions {
 };
 
 // The plot as a BGR image of width x (panels * panel_height + margins). Throws Error when there is
-// no panel, a series has x/y (or band) of different lengths, or no finite point at all.
+// no panel, a series has x/y (or band) of different lengths, or nothing to draw (no finite point
+// and no span).
 cv::Mat RenderLinePlotPng(const LinePlot& plot, const LinePlotOptions& options = {});
 // The same plot as SVG text (one <polyline> per unbroken series piece, each with a
 // data-series attribute carrying the series label).

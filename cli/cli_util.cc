@@ -1,0 +1,78 @@
+#include "cli_util.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <system_error>
+
+#include "expcap/base/error.h"
+
+namespace expcap::cli {
+
+std::string OneLineError(const std::string& message) {
+  std::string line;
+  size_t start = 0;
+  while (start <= message.size()) {
+    size_t end = message.find_first_of("\r\n", start);
+    if (end == std::string::npos) end = message.size();
+    std::string part = message.substr(start, end - start);
+    part.erase(0, part.find_first_not_of(" \t"));
+    part.erase(part.find_last_not_of(" \t") + 1);
+    if (!part.empty()) line += (line.empty() ? "" : "; ") + part;
+    start = end + 1;
+  }
+  if (line.empty()) line = "unknown failure";
+  return "expcap: error: " + line + "\n";
+}
+
+void PrintJson(const nlohmann::ordered_json& value) {
+  std::fputs((value.dump(2) + "\n").c_str(), stdout);
+}
+
+nlohmann::ordered_json JsonNumber(double value) {
+  return std::isfinite(value) ? nlohmann::ordered_json(value) : nlohmann::ordered_json(nullptr);
+}
+
+std::string FormatNumber(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%g", value);
+  return buffer;
+}
+
+std::string Lower(std::string text) {
+  std::transform(text.begin(), text.end(), text.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return text;
+}
+
+std::string LowerExtension(const std::filesystem::path& path) {
+  return Lower(path.extension().string());
+}
+
+void RequireExtension(const std::filesystem::path& path, std::initializer_list<const char*> allowed,
+                      const std::string& option, const std::string& expected) {
+  const std::string ext = LowerExtension(path);
+  const bool ok = std::any_of(allowed.begin(), allowed.end(),
+                              [&](const char* a) { return ext == a; });
+  Require(ok, option + " " + path.string() + ": expected " + expected);
+}
+
+void RequireOutputFolder(const std::filesystem::path& path, const std::string& option) {
+  const std::filesystem::path parent = path.parent_path();
+  std::error_code ec;
+  Require(parent.empty() || std::filesystem::is_directory(parent, ec),
+          option + " " + path.string() + ": folder '" + parent.string() + "' does not exist");
+  Require(!std::filesystem::is_directory(path, ec),
+          option + " " + path.string() + ": is a folder, expected a file name");
+}
+
+void CreateOutputFolder(const std::filesystem::path& dir, const std::string& option) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  Require(!ec && std::filesystem::is_directory(dir),
+          option + ": cannot create folder '" + dir.string() + "'" +
+              (ec ? ": " + ec.message() : std::string(": a file of that name exists")));
+}
+
+}  // namespace expcap::cli

@@ -1,0 +1,44 @@
+// Small helpers the subcommands share: the one-line error text, lower-casing, output folders and
+// extension checks. Every check throws expcap::Error naming the option and the value.
+#pragma once
+
+#include <filesystem>
+#include <initializer_list>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace expcap::cli {
+
+// --json output: `value` indented by 2, then a newline, on stdout.
+void PrintJson(const nlohmann::ordered_json& value);
+
+// JSON has no NaN: a value that does not exist (e.g. no frame compared) is null.
+nlohmann::ordered_json JsonNumber(double value);
+
+// "expcap: error: <message>\n" with any line breaks (and the whitespace around them) in `message`
+// replaced by "; ", so that a failure is always exactly one line.
+std::string OneLineError(const std::string& message);
+
+// A number as a user would type it: "-1", "0.5", "1e+09", "nan".
+std::string FormatNumber(double value);
+
+// ASCII lower case.
+std::string Lower(std::string text);
+
+// The extension of `path` in lower case, with its dot (".png"), or "" when it has none.
+std::string LowerExtension(const std::filesystem::path& path);
+
+// Throws unless the extension of `path` (case-insensitive) is one of `allowed` (each with its dot):
+// "<option> <path>: expected <expected>".
+void RequireExtension(const std::filesystem::path& path, std::initializer_list<const char*> allowed,
+                      const std::string& option, const std::string& expected);
+
+// Throws unless the folder an output file `path` goes into exists (checked before any output of a
+// command is written, so that a command either writes all its outputs or none).
+void RequireOutputFolder(const std::filesystem::path& path, const std::string& option);
+
+// Creates the folder `dir` (and its parents) if missing; throws naming `option` when it cannot.
+void CreateOutputFolder(const std::filesystem::path& dir, const std::string& option);
+
+}  // namespace expcap::cli
