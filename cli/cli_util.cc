@@ -67,6 +67,15 @@ void RequireOutputFolder(const std::filesystem::path& path, const std::string& o
           option + " " + path.string() + ": is a folder, expected a file name");
 }
 
+void RequireNotAnInput(const std::filesystem::path& output, const std::filesystem::path& input,
+                       const std::string& option, const std::string& input_what) {
+  std::error_code ec;
+  const bool same = std::filesystem::exists(output, ec) && std::filesystem::exists(input, ec) &&
+                    std::filesystem::equivalent(output, input, ec) && !ec;
+  Require(!same, option + " " + output.string() + ": is the " + input_what +
+                     " itself; give another output file name (it would be overwritten)");
+}
+
 void CreateOutputFolder(const std::filesystem::path& dir, const std::string& option) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);

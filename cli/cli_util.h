@@ -38,6 +38,11 @@ void RequireExtension(const std::filesystem::path& path, std::initializer_list<c
 // command is written, so that a command either writes all its outputs or none).
 void RequireOutputFolder(const std::filesystem::path& path, const std::string& option);
 
+// Throws when the output file `output` is the file `input` (same file, by any path): writing it
+// would destroy an input, e.g. `library export -o LIB.sqlite --db LIB.sqlite`.
+void RequireNotAnInput(const std::filesystem::path& output, const std::filesystem::path& input,
+                       const std::string& option, const std::string& input_what);
+
 // Creates the folder `dir` (and its parents) if missing; throws naming `option` when it cannot.
 void CreateOutputFolder(const std::filesystem::path& dir, const std::string& option);
 

@@ -250,6 +250,8 @@ void RunCompare(const CompareArgs& args) {
   if (!args.plot.empty()) {
     RequireExtension(args.plot, {".png", ".svg"}, "--plot", "a .png or .svg file name");
     RequireOutputFolder(args.plot, "--plot");
+    RequireNotAnInput(args.plot, args.track, "--plot", "track file");
+    RequireNotAnInput(args.plot, args.reference, "--plot", "reference file");
   }
   const landmarks::ShapeSequence track = landmarks::ReadAnyPoints(args.track);
   const landmarks::ShapeSequence reference = landmarks::ReadAnyPoints(args.reference);

@@ -113,6 +113,7 @@ void RunLandmarks(const LandmarksArgs& args, const GlobalFlags& flags) {
   // Unreadable images are reported here, once, as one line; not also by OpenCV's own logger.
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
   RequireOutputFolder(args.csv, "--csv");
+  for (const fs::path& image : images) RequireNotAnInput(args.csv, image, "--csv", "input image");
   if (!args.overlay_dir.empty()) CreateOutputFolder(args.overlay_dir, "--overlay-dir");
   tracking::FaceLandmarkDetector detector(args.detector);
 

@@ -243,6 +243,7 @@ void RunExport(const LibraryArgs& args) {
   } else {
     throw Error("--format: expected json or csv, got '" + args.format + "'");
   }
+  RequireNotAnInput(args.output, args.db, "--output", "library (--db)");
   library::Library lib(args.db, OpenOptions(false));
   const library::LibraryContent c = lib.ReadAll();
   library::ExportContent(c, format, args.output);

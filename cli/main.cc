@@ -51,8 +51,30 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    // One line, then a pointer to --help.
-    PrintError(std::string(e.what()) + " (see expcap --help)");
+    // One line, then a pointer to the --help of the (sub)command that failed to parse.
+    std::string command = "expcap";
+    CLI::App* at = &app;
+    int next_arg = 1;  // argv index after the last subcommand word parsed
+    while (!at->get_subcommands().empty()) {
+      at = at->get_subcommands().front();
+      command += " " + at->get_name();
+      while (next_arg < argc && argv[next_arg] != at->get_name()) ++next_arg;
+      ++next_arg;
+    }
+    std::string message = e.what();
+    if (message.rfind("A subcommand is required", 0) == 0) {
+      // CLI11 says the same for a missing and for a mistyped subcommand: name the word and the
+      // choices.
+      std::string choices;
+      for (const CLI::App* sub : at->get_subcommands([](CLI::App*) { return true; })) {
+        choices += (choices.empty() ? "" : ", ") + sub->get_name();
+      }
+      while (next_arg < argc && argv[next_arg][0] == '-') ++next_arg;
+      message = (next_arg < argc ? "unknown subcommand '" + std::string(argv[next_arg]) + "'"
+                                 : "a subcommand is required") +
+                " (" + choices + ")";
+    }
+    PrintError(message + " (see " + command + " --help)");
     return 2;
   } catch (const expcap::Error& e) {
     // A progress bar's line was finished by its destructor while the exception unwound.

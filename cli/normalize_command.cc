@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_util.h"
 #include "commands.h"
 #include "expcap/averaging/sha256.h"
 #include "expcap/base/error.h"
@@ -62,6 +63,9 @@ normalize::MotionOptions ToOptions(const NormalizeArgs& args) {
 
 void RunNormalize(const NormalizeArgs& args, const GlobalFlags& flags) {
   const normalize::MotionOptions options = ToOptions(args);
+  RequireExtension(args.output, {".json"}, "--output", "a .json motion file");
+  RequireNotAnInput(args.output, args.track, "--output", "track");
+  RequireOutputFolder(args.output, "--output");
   const landmarks::ShapeSequence track = landmarks::ReadAnyPoints(args.track);
   normalize::Motion motion;
   {

@@ -141,10 +141,15 @@ void RunRetarget(const RetargetArgs& args) {
   // Every output checked before anything is read or written: a failure leaves files as they were.
   RequireExtension(args.output, {".csv", ".json"}, "--output", "a .csv or .json track file name");
   RequireOutputFolder(args.output, "--output");
+  RequireNotAnInput(args.output, args.face, "--output", "face file (--face)");
+  RequireNotAnInput(args.output, args.db, "--output", "library (--db)");
   if (!args.overlay.empty()) {
     RequireExtension(args.overlay, {".png", ".jpg", ".mp4", ".mkv", ".avi"}, "--overlay",
                      "OUT.png (.jpg) or OUT.mp4 (.mkv, .avi)");
     RequireOutputFolder(args.overlay, "--overlay");
+    RequireNotAnInput(args.overlay, args.face, "--overlay", "face file (--face)");
+    RequireNotAnInput(args.overlay, args.db, "--overlay", "library (--db)");
+    RequireNotAnInput(args.overlay, args.output, "--overlay", "output track (--output)");
   }
   library::LibraryOptions lo;
   lo.create_if_missing = false;

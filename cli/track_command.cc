@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/error.h"
 #include "expcap/capture/image_folder_source.h"
@@ -107,6 +108,24 @@ void ParseEnums(TrackArgs& a) {
 
 void RunTrack(TrackArgs a, const GlobalFlags& flags) {
   ParseEnums(a);
+  // Outputs are checked before anything is read or written: none may be an input or another output.
+  RequireExtension(a.output, {".json"}, "--output", "a .json track");
+  RequireOutputFolder(a.output, "--output");
+  RequireNotAnInput(a.output, a.video, "--output", "video");
+  if (a.init != "auto") RequireNotAnInput(a.output, a.init, "--output", "--init points file");
+  if (!a.csv.empty()) {
+    RequireExtension(a.csv, {".csv"}, "--csv", "a .csv track");
+    RequireOutputFolder(a.csv, "--csv");
+    RequireNotAnInput(a.csv, a.video, "--csv", "video");
+    RequireNotAnInput(a.csv, a.output, "--csv", "--output track");
+    if (a.init != "auto") RequireNotAnInput(a.csv, a.init, "--csv", "--init points file");
+  }
+  if (!a.overlay.empty()) {
+    RequireOutputFolder(a.overlay, "--overlay");
+    RequireNotAnInput(a.overlay, a.video, "--overlay", "video");
+    RequireNotAnInput(a.overlay, a.output, "--overlay", "--output track");
+    if (!a.csv.empty()) RequireNotAnInput(a.overlay, a.csv, "--overlay", "--csv track");
+  }
   auto source = capture::OpenFrameSource(a.video);
   const capture::SourceInfo info = source->info();
 
@@ -265,7 +284,9 @@ void RegisterTrack(CLI::App& app, const GlobalFlags& flags) {
                   "Re-anchor on dlib's shape predictor every N frames (0: off)")
       ->capture_default_str();
   cmd->add_option("--refit-tolerance", o.refit_tolerance,
-                  "Points farther than this (IOD units) from the refit move onto it")
+                  "Points farther than this (IOD units) from the refit move onto it; with --init "
+                  "FILE the refit is first shifted by each point's offset to the given points, "
+                  "and only the excess beyond max(this, 0.08) is corrected")
       ->capture_default_str();
   cmd->add_option("--refit-confident", o.refit_confident,
                   "Points matched at least this confidently move only beyond --refit-far")

@@ -10,7 +10,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libsqlite3-dev libsqlitecpp-dev sqlite3
   libdlib-dev libdlib-data
-  ccache
+  ccache time
 )
 
 missing=()

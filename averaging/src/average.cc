@@ -61,8 +61,11 @@ std::optional<TimeAlignment> TimeAlignmentFromName(std::string_view name) {
 }
 
 void AverageOptions::Check() const {
-  Require(num_frames >= 2, "average options: num_frames must be >= 2, got " +
-                               std::to_string(num_frames));
+  // Upper bound: an average is a few seconds of motion; 100000 frames is over an hour at 25 fps
+  // and already ~95 MB of displacements, so anything larger is a typo, not a request.
+  Require(num_frames >= 2 && num_frames <= kMaxAverageFrames,
+          "average options: num_frames must be in [2, " + std::to_string(kMaxAverageFrames) +
+              "], got " + std::to_string(num_frames));
   Require(dba_iterations >= 1, "average options: dba_iterations must be >= 1, got " +
                                    std::to_string(dba_iterations));
   Require(std::isfinite(dtw_band) && dtw_band > 0 && dtw_band <= 1,

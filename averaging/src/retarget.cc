@@ -14,11 +14,12 @@ namespace expcap::averaging {
 using landmarks::Shape;
 
 void RetargetOptions::Check() const {
-  Require(std::isfinite(gain) && gain >= 0,
-          "retarget options: gain must be a finite value >= 0, got " + std::to_string(gain));
-  Require(num_frames == 0 || num_frames >= 2,
-          "retarget options: num_frames must be 0 (keep) or >= 2, got " +
-              std::to_string(num_frames));
+  // A gain beyond 10 throws points far outside any face: refuse it rather than draw nonsense.
+  Require(std::isfinite(gain) && gain >= 0 && gain <= 10,
+          "retarget options: gain must be in [0, 10], got " + std::to_string(gain));
+  Require(num_frames == 0 || (num_frames >= 2 && num_frames <= kMaxAverageFrames),
+          "retarget options: num_frames must be 0 (keep) or in [2, " +
+              std::to_string(kMaxAverageFrames) + "], got " + std::to_string(num_frames));
   Require(std::isfinite(extrapolation) && extrapolation >= 0 && extrapolation <= 10,
           "retarget options: extrapolation must be in [0, 10], got " +
               std::to_string(extrapolation));

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <fstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <sqlite3.h>
@@ -250,7 +251,22 @@ std::unique_ptr<SQLite::Database> OpenAndMigrate(const std::filesystem::path& pa
     auto db = std::make_unique<SQLite::Database>(path, flags, busy_timeout_ms);
     // WAL: readers never block the writer and a killed writer leaves the last committed state.
     // synchronous=FULL: a commit is on disk before `add` reports success.
-    const std::string mode = db->execAndGet("PRAGMA journal_mode=WAL").getString();
+    // Switching a new file to WAL needs an exclusive lock, and SQLite may answer SQLITE_BUSY
+    // at once, without its busy handler, while another process is creating the same library:
+    // retry until the busy timeout has passed.
+    std::string mode;
+    const auto give_up_at =
+        std::chrono::steady_clock::now() + std::chrono::milliseconds(busy_timeout_ms);
+    for (int attempt = 0;; ++attempt) {
+      try {
+        mode = db->execAndGet("PRAGMA journal_mode=WAL").getString();
+        break;
+      } catch (const SQLite::Exception& e) {
+        const bool busy = e.getErrorCode() == SQLITE_BUSY || e.getErrorCode() == SQLITE_LOCKED;
+        if (!busy || std::chrono::steady_clock::now() >= give_up_at) throw;
+        std::this_thread::sleep_for(std::chrono::milliseconds(std::min(100, 1 << std::min(attempt, 6))));
+      }
+    }
     Require(mode == "wal", path.string() + ": cannot switch the library to WAL mode (got '" + mode +
                                "'); is the folder on a network file system?");
     db->exec("PRAGMA synchronous=FULL");

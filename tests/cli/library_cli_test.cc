@@ -133,7 +133,7 @@ TEST_F(LibraryCli, FilesThatAreNotLibrariesAreRefusedAndLeftUnchanged) {
       const auto r = Expcap(cmd);
       EXPECT_EQ(r.exit_code, 1) << cmd;
       EXPECT_NE(r.err.find("not an SQLite database"), std::string::npos) << r.err;
-      EXPECT_EQ(CountLines(r.err), 2u) << r.err;  // a blank line, then the one-line error
+      EXPECT_EQ(CountLines(r.err), 1u) << r.err;  // the one-line error, nothing before it
     }
     EXPECT_EQ(ReadBytes(bad), before) << bad;
   }

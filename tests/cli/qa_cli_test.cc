@@ -92,6 +92,20 @@ TEST(QaCli, WarningsAndSummaryStartTheirOwnLineOnATerminal) {
   EXPECT_EQ(summaries, 1) << r.out;
 }
 
+// Before: "A subcommand is required" for a mistyped subcommand too, with a pointer to the top help.
+TEST(QaCli, UnknownSubcommandIsNamedWithTheChoices) {
+  auto r = Expcap("frobnicate");
+  ExpectOneLineError(r, "expcap frobnicate");
+  EXPECT_THAT(r.err, HasSubstr("unknown subcommand 'frobnicate' (probe, compare, synth, library"));
+  r = Expcap("library frob");
+  ExpectOneLineError(r, "expcap library frob");
+  EXPECT_THAT(r.err, HasSubstr("unknown subcommand 'frob' (add, list, show"));
+  EXPECT_THAT(r.err, HasSubstr("see expcap library --help"));
+  r = Expcap("library");
+  ExpectOneLineError(r, "expcap library");
+  EXPECT_THAT(r.err, HasSubstr("a subcommand is required (add, list"));
+}
+
 TEST(QaCli, UsageNamesTheProgramNotItsPath) {
   const auto r = testing::RunCommand(Bin() + " probe --help");
   EXPECT_EQ(r.exit_code, 0);
@@ -212,6 +226,27 @@ TEST_F(QaLibraryCli, RetargetOverlayShowsBothShapesAndALegend) {
   EXPECT_GT(red, 500);
   EXPECT_GT(blue, 300);
   EXPECT_GT(legend_dark, 100) << "expected the legend text at the top";
+}
+
+// An output that is one of the command's inputs is refused before anything is written (before:
+// `library export -o LIB --db LIB` replaced the library with its JSON export; retarget overwrote
+// its --face file; landmarks its input image).
+TEST_F(QaLibraryCli, AnOutputThatIsAnInputIsRefusedAndTheInputKept) {
+  const std::string db_before = ReadBytes(db_);
+  auto r = Expcap("library export --db " + db_ + " -o " + (dir_ / "." / "lib.sqlite").string());
+  ExpectOneLineError(r, "export over the library");
+  EXPECT_THAT(r.err, HasSubstr("library (--db) itself"));
+  EXPECT_EQ(ReadBytes(db_), db_before);
+  EXPECT_EQ(Expcap("library list --db " + db_).exit_code, 0);
+
+  const std::string face_before = ReadBytes(face_);
+  ExpectOneLineError(Expcap(Retarget("-o " + face_)), "retarget over its face");
+  EXPECT_EQ(ReadBytes(face_), face_before);
+
+  const auto image = dir_ / "face.png";
+  WriteText(image, "stand-in image bytes");
+  ExpectOneLineError(Expcap("landmarks " + image.string() + " --csv " + image.string()), "landmarks over its image");
+  EXPECT_EQ(ReadBytes(image), "stand-in image bytes");
 }
 
 TEST_F(QaLibraryCli, ReadingCommandsRefuseAnEmptyFileAndLeaveItEmpty) {

@@ -95,6 +95,46 @@ TEST(BlockTracker, MarksLostFrameAndReacquires) {
   EXPECT_LT(landmarks::NormalizedMeanError(step.shape_in_image, Apply(moved, first)), 0.01);
 }
 
+// Bias-corrected re-anchoring: a fit that disagrees with the given points by a constant offset
+// (another annotation convention) must not drag them, while a point that drifts away from
+// "fit + offset" beyond the tolerance is pulled back; without the correction the fit wins.
+TEST(BlockTracker, RefitKeepsGivenConventionAndCorrectsDrift) {
+  const cv::Mat frame = testing::Texture(480, 360, 21, 2.0, /*bgr=*/true);
+  const Shape first = testing::GridShape(Eigen::Vector2d(240, 180), 18.0);
+  const double iod = first.InterOcularDistance();
+  Shape fit = first;  // the fit's style: every point 0.05 IOD to the right
+  for (auto& p : fit.points) p += Eigen::Vector2d(0.05 * iod, 0.0);
+  for (bool enabled : {true, false}) {
+    BlockTrackerOptions o;
+    o.refit_bias.enabled = enabled;
+    BlockTracker tracker(o);
+    tracker.Start(frame, first);
+    int moved = 0;
+    for (int k = 0; k < 6; ++k) {
+      ASSERT_TRUE(tracker.Track(frame).success);
+      moved += tracker.Correct(frame, fit, 0.04);
+    }
+    const double err = landmarks::NormalizedMeanError(tracker.last_shape_in_image(), first);
+    if (enabled) {
+      EXPECT_EQ(moved, 0);
+      EXPECT_LT(err, 0.005);
+      // The fit now says one point is 0.3 IOD farther right: the point follows to within the
+      // offset tolerance of fit + offset, no farther.
+      Shape drifted = fit;
+      const int i = landmarks::kNoseBottom;
+      drifted[i] += Eigen::Vector2d(0.3 * iod, 0.0);
+      ASSERT_TRUE(tracker.Track(frame).success);
+      EXPECT_EQ(tracker.Correct(frame, drifted, 0.04), 1);
+      const double target_x = first[i].x() + 0.3 * iod;
+      EXPECT_NEAR(tracker.last_shape_in_image()[i].x(),
+                  target_x - o.refit_bias.offset_tolerance_iod * iod, 0.02 * iod);
+    } else {
+      EXPECT_GT(moved, 40);
+      EXPECT_GT(err, 0.045);  // onto the fit
+    }
+  }
+}
+
 TEST(BlockTracker, StartRejectsBadPoints) {
   const cv::Mat img = testing::Texture(200, 150, 23);
   BlockTracker tracker;

@@ -1,12 +1,15 @@
 // The tracker on generated faces with exact ground truth (samples::ClipGenerator): every
 // expression, several people, head motion, sensor noise, lighting drift; started from the true
-// first frame. Goal (issue): mean NME under 1 % of the IOD, no frame over 5 %.
+// first frame, with DEFAULT options, i.e. with dlib re-anchoring every 2nd frame (dlib itself is
+// 3-7 % IOD off on these faces; the bias-corrected re-anchoring must keep the given convention).
+// Goal (issue): mean NME under 1 % of the IOD, no frame over 5 %.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstdio>
 
 #include "expcap/samples/synthetic.h"
+#include "expcap/tracking/face_detector.h"
 #include "expcap/tracking/track_video.h"
 #include "synthetic_source.h"
 
@@ -18,11 +21,16 @@ struct Score {
   int64_t lost = 0;
 };
 
-Score TrackAndScore(const samples::ClipGenerator& gen, const TrackVideoOptions& options) {
+Score TrackAndScore(const samples::ClipGenerator& gen, const TrackVideoOptions& options,
+                    FaceLandmarkDetector& detector) {
   testing::GeneratorSource source(gen);
   TrackVideoStats stats;
-  const landmarks::ShapeSequence track =
-      TrackVideo(source, gen.TruthInImage(0), {}, options, {}, {}, &stats);
+  const landmarks::ShapeSequence track = TrackVideo(
+      source, gen.TruthInImage(0), {}, options, {}, {}, &stats,
+      [&](const cv::Mat& bgr, const landmarks::Shape& current) -> std::optional<landmarks::Shape> {
+        return detector.Refit(bgr, DlibBoxFromShape(current)).shape_in_image;
+      });
+  EXPECT_GT(stats.refits, 0);  // the default re-anchoring really ran
   Score s;
   EXPECT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
   for (const auto& r : track.frames) {
@@ -56,14 +64,15 @@ samples::ClipOptions SmallClip(samples::Expression e, uint64_t seed) {
 }
 
 TEST(TrackSynthetic, AllExpressionsSeveralPeopleUnderOnePercent) {
-  TrackVideoOptions options;
+  const TrackVideoOptions options;  // defaults: refit_every 2
+  FaceLandmarkDetector detector;
   double sum = 0, worst = 0;
   int clips = 0;
   for (int person_id = 0; person_id < 3; ++person_id) {
     const samples::Person person = samples::MakePerson(person_id, 1000 + person_id, 80.0);
     for (samples::Expression e : samples::kAllExpressions) {
       const samples::ClipGenerator gen(person, SmallClip(e, 7 + person_id));
-      const Score s = TrackAndScore(gen, options);
+      const Score s = TrackAndScore(gen, options, detector);
       std::printf("person %d %-9s mean NME %.3f%%  max %.3f%%  lost %lld\n", person_id,
                   std::string(samples::ExpressionName(e)).c_str(), 100 * s.mean, 100 * s.worst,
                   static_cast<long long>(s.lost));

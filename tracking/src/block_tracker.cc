@@ -101,6 +101,17 @@ void BlockTrackerOptions::Check() const {
           "max_outside must be in (0, 1], got " + std::to_string(max_outside));
   Require(max_scale_change > 0, "max_scale_change must be > 0, got " +
                                     std::to_string(max_scale_change));
+  Require(refit_bias.average_refits >= 1 && refit_bias.average_refits <= 1000,
+          "refit_bias.average_refits must be in [1, 1000], got " +
+              std::to_string(refit_bias.average_refits));
+  Require(refit_bias.dead_zone_iod >= 0 && refit_bias.dead_zone_iod < 1.0,
+          "refit_bias.dead_zone_iod must be in [0, 1) IOD, got " +
+              std::to_string(refit_bias.dead_zone_iod));
+  Require(refit_bias.offset_tolerance_iod >= 0 && refit_bias.offset_tolerance_iod < 1.0,
+          "refit_bias.offset_tolerance_iod must be in [0, 1) IOD, got " +
+              std::to_string(refit_bias.offset_tolerance_iod));
+  Require(refit_bias.blend >= 0 && refit_bias.blend <= 1.0,
+          "refit_bias.blend must be in [0, 1], got " + std::to_string(refit_bias.blend));
 }
 
 Affine2d SimilarityFromTwoPoints(const Eigen::Vector2d& a_now, const Eigen::Vector2d& b_now,
@@ -200,8 +211,8 @@ void BlockTracker::Start(const cv::Mat& frame, const landmarks::Shape& shape_in_
     reference_velocity_[j].setZero();
   }
   last_confidence_.fill(1.0);
-  last_first_ncc_.fill(1.0);
-  fit_bias_valid_ = false;
+  bias_samples_ = 0;
+  fit_bias_in_stab_.fill(Eigen::Vector2d::Zero());
   started_ = true;
   lost_ = false;
 }
@@ -261,7 +272,6 @@ TrackStep BlockTracker::Track(const cv::Mat& frame) {
                                     std::to_string(gray.cols) + "x" + std::to_string(gray.rows));
   TrackStep step;
   std::array<double, kNumPoints> ncc{};
-  std::array<double, kNumPoints> first_ncc{};
   double sum_first_ncc = 0.0;
 
   // Step 2: the inner eye corners, matched in the previous frame's stabilised frame (so their
@@ -298,7 +308,6 @@ TrackStep BlockTracker::Track(const cv::Mat& frame) {
     const PointMatch r = MatchPoint(gray, p, image_from_stab, p.in_stab, options_.match.search);
     new_in_stab[static_cast<size_t>(i)] = r.position;
     ncc[static_cast<size_t>(i)] = r.ncc;
-    first_ncc[static_cast<size_t>(i)] = r.first_ncc;
     sum_first_ncc += r.first_ncc;
     step.evaluations += r.evaluations;
   }
@@ -351,7 +360,6 @@ TrackStep BlockTracker::Track(const cv::Mat& frame) {
       if (off.norm() > tol) {
         new_in_stab[k] = first_shape_[i] + med + off * (tol / off.norm());
         ncc[k] *= 0.5;  // implausible: report low confidence
-        first_ncc[k] = -1.0;  // and never trusted over the refit
       }
     }
   }
@@ -397,7 +405,6 @@ TrackStep BlockTracker::Track(const cv::Mat& frame) {
   UpdateTemplates(gray, image_from_stab_);
   last_shape_ = step.shape_in_image;
   last_confidence_ = step.point_confidence;
-  last_first_ncc_ = first_ncc;
   step.stabilized_from_image = stab_from_image;
   step.success = true;
   return step;
@@ -413,7 +420,9 @@ int BlockTracker::Correct(const cv::Mat& frame, const landmarks::Shape& fit_in_i
   const BlockMatchOptions& m = options_.match;
   const bool pyramid = m.strategy == SearchStrategy::kPyramid;
   const RefitBiasOptions& b = options_.refit_bias;
-  const bool learn_all = b.enabled && !fit_bias_valid_;
+  // Still averaging the offset (first b.average_refits fits since Start/Reacquire)?
+  const bool learning = b.enabled && bias_samples_ < b.average_refits;
+  const double n = static_cast<double>(bias_samples_) + 1.0;
   int moved = 0;
   for (int i = 0; i < kNumPoints; ++i) {
     if (IsReference(i)) continue;
@@ -421,25 +430,25 @@ int BlockTracker::Correct(const cv::Mat& frame, const landmarks::Shape& fit_in_i
     PointState& p = points_[k];
     const Eigen::Vector2d fit = landmarks::Apply(stab_from_image, fit_in_image[i]);
     Eigen::Vector2d& bias = fit_bias_in_stab_[k];
-    if (learn_all) {
-      // First fit since Start/Reacquire: the points are as good as they will ever be (a couple of
-      // frames after the given ones), so their whole disagreement with the fit is the fit's style.
-      bias = p.in_stab - fit;
-      continue;
-    }
-    if (b.enabled && last_first_ncc_[k] >= b.learn_ncc) {
-      // The first-frame block matches: the point sits where its given position's appearance is,
-      // so the disagreement with the fit is (mostly) the fit's error on this face and expression.
-      const Eigen::Vector2d d = p.in_stab - fit - bias;
-      const double lim = b.max_step_iod * iod;
-      bias += b.learn_rate * (d.norm() > lim ? Eigen::Vector2d(d * (lim / d.norm())) : d);
-    }
-    const Eigen::Vector2d target = b.enabled ? Eigen::Vector2d(fit + bias) : fit;
-    const double tol = (last_confidence_[k] >= confident ? far_tolerance_iod : tolerance_iod) * iod;
+    if (learning) bias += (p.in_stab - fit - bias) / n;  // running mean of the disagreement
+    // Offsets within the dead zone are the fit's frame-to-frame noise, not a convention: shrunk.
+    const double dead = b.dead_zone_iod * iod;
+    const Eigen::Vector2d offset =
+        !b.enabled || bias.norm() <= dead ? Eigen::Vector2d::Zero()
+                                           : Eigen::Vector2d(bias * (1.0 - dead / bias.norm()));
+    const Eigen::Vector2d target = fit + offset;
+    const bool has_offset = offset.squaredNorm() > 0;
+    const double tol =
+        std::max(last_confidence_[k] >= confident ? far_tolerance_iod : tolerance_iod,
+                 has_offset ? b.offset_tolerance_iod : 0.0) *
+        iod;
     const double dist = (target - p.in_stab).norm();
     if (dist <= tol) continue;
     // Move onto the target, or part way (blend), but always at least inside the tolerance.
-    const double w = std::max(b.enabled ? b.blend : 1.0, 1.0 - tol / dist);
+    // A point whose given position disagrees with the fit's style (offset beyond the dead zone) has
+    // shown the fit to be wrong for it by that much: only the excess beyond the tolerance is
+    // corrected (blend). Elsewhere the fit is the better estimate of a drifting block: onto it.
+    const double w = std::max(has_offset ? b.blend : 1.0, 1.0 - tol / dist);
     p.in_stab += w * (target - p.in_stab);
     p.velocity.setZero();
     SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, m.block), m.block, &p.prev);
@@ -450,7 +459,7 @@ int BlockTracker::Correct(const cv::Mat& frame, const landmarks::Shape& fit_in_i
     last_shape_[i] = landmarks::Apply(image_from_stab_, p.in_stab);
     ++moved;
   }
-  if (learn_all) fit_bias_valid_ = true;
+  if (learning) ++bias_samples_;
   return moved;
 }
 
@@ -483,8 +492,9 @@ TrackStep BlockTracker::Reacquire(const cv::Mat& frame, const landmarks::Shape& 
   }
   step.confidence = sum / kNumPoints;
   last_confidence_ = step.point_confidence;
-  last_first_ncc_.fill(-1.0);
-  fit_bias_valid_ = false;  // the re-detected points are the detector's: re-learn its offset
+  bias_samples_ = 0;
+  // The re-detected points are the detector's: their offset is learned again from zero.
+  fit_bias_in_stab_.fill(Eigen::Vector2d::Zero());
   step.shape_in_image = shape_in_image;
   step.stabilized_from_image = stab_from_image;
   step.success = true;

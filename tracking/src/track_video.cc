@@ -143,7 +143,11 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
                                    "'; give the first frame's points with --init FILE");
     first = *found;
   }
-  BlockTracker tracker(options.tracker);
+  BlockTrackerOptions tracker_options = options.tracker;
+  // Detected first points follow the refitter's own convention: no offset to keep
+  // (RefitBiasOptions, block_tracker.h); re-anchoring then moves points onto the fit as before.
+  if (!first_shape_in_image) tracker_options.refit_bias.enabled = false;
+  BlockTracker tracker(tracker_options);
   tracker.Start(frame.bgr, first);  // validates the points against the frame
 
   std::optional<capture::SkinModel> skin;

@@ -14,6 +14,11 @@
 
 namespace expcap::averaging {
 
+// Largest number of frames an average or a retargeted sequence may have (options are checked
+// against it): over an hour at 25 fps; larger values are typos that would exhaust memory.
+inline constexpr int kMaxAverageFrames = 100000;
+
+
 enum class ExpressionKind { kAverage, kPersonal };
 std::string_view ExpressionKindName(ExpressionKind kind);  // "average", "personal"
 std::optional<ExpressionKind> ExpressionKindFromName(std::string_view name);

@@ -33,6 +33,39 @@
 
 namespace expcap::tracking {
 
+// Bias-corrected re-anchoring (see BlockTracker::Correct). The independent fit (dlib's shape
+// predictor) has its own, face- and expression-dependent error (3-7 % IOD on generated faces, on
+// the jaw contour above all) and its own convention for where a contour point lies; the given
+// first-frame points (a user's annotation, paper 6.1) may follow another. Re-anchoring onto the
+// raw fit imports both. Instead each point keeps an offset fit -> tracker, in the stabilised
+// frame (first-frame pixels, so it turns and scales with the head), and the target of a refit
+// is fit + offset: the fit then corrects the tracker's drift, not its convention.
+struct RefitBiasOptions {
+  // TrackVideo turns this off when the first points come from the detector (--init auto).
+  bool enabled = true;
+  // The offset is the mean disagreement over the first average_refits fits after Start() or
+  // Reacquire() (a few frames in, the tracker is still as good as its given points; one fit alone
+  // carries the fit's frame-to-frame noise), then fixed. Offsets shorter than dead_zone_iod (IOD
+  // units) count as that noise and are shrunk by it. Measured: with detected first points
+  // (--init auto) the offsets still reach 2-5 % (dlib's fit depends on its box: the detector's
+  // vs DlibBoxFromShape), and keeping them raised the real-clip error vs dlib from 1.9 % to
+  // 2.4-3.2 % mean; hence TrackVideo disables the correction there.
+  int average_refits = 3;
+  double dead_zone_iod = 0.01;
+  // A point with an offset (beyond the dead zone) that is farther than the refit tolerance from
+  // its target moves this fraction of the way (1: onto it), but at least back onto the tolerance
+  // circle. 0 (default): only the excess is corrected; the fit's error also changes with the
+  // expression (dlib on a generated "surprise" jaw), and a block that tracks well keeps its place
+  // within the tolerance. Points without an offset always move onto the fit (as before).
+  // Measured (bench/README.md): generated faces from the true first frame, 10 H.264 clips,
+  // 2.86 % -> 0.83 % mean NME, worst frame 8.7 % -> 3.2 %.
+  double blend = 0.0;
+  // Refit tolerance (IOD units) of points with an offset: at least this, whatever Correct() is
+  // given. The fit's error on such a face moves by a few % IOD with the expression; the block
+  // tracker alone stays within 2.5 % on generated faces (bench/README.md), drift beyond is caught.
+  double offset_tolerance_iod = 0.08;
+};
+
 struct BlockTrackerOptions {
   BlockMatchOptions match;      // blocks of all points, searched in the stabilised frame
   int reference_search = 16;    // search range (px) for the inner eye corners, in the image
@@ -61,6 +94,7 @@ struct BlockTrackerOptions {
   double lost_reference_ncc = 0.3;
   double max_outside = 0.4;
   double max_scale_change = 0.4;
+  RefitBiasOptions refit_bias;
   void Check() const;  // throws expcap::Error naming the bad field
 };
 
@@ -93,6 +127,8 @@ class BlockTracker {
   // Points whose last confidence is at least `confident` are moved only beyond far_tolerance_iod:
   // a well matched block is more precise than the fit, a poorly matched one (flat skin, the jaw
   // line) is not.
+  // With options().refit_bias enabled the target of each point is the fit plus its learned
+  // offset (RefitBiasOptions), not the fit itself.
   int Correct(const cv::Mat& frame, const landmarks::Shape& fit_in_image, double tolerance_iod,
               double confident = 2.0, double far_tolerance_iod = 1e9);
 
@@ -141,6 +177,9 @@ class BlockTracker {
   std::array<Eigen::Vector2d, 2> reference_velocity_;
   std::vector<PointState> points_;
   std::array<double, landmarks::kNumPoints> last_confidence_{};
+  // Refit offset per point (stabilised px): tracker minus fit, learned by Correct().
+  std::array<Eigen::Vector2d, landmarks::kNumPoints> fit_bias_in_stab_{};
+  int bias_samples_ = 0;  // fits averaged into fit_bias_in_stab_
   cv::Mat gray_;  // grey conversion buffer, frame size
 };
 
