@@ -21,7 +21,6 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(ExpcapHelpers)
-set(CCACHE_BASEDIR "${CMAKE_CURRENT_SOURCE_DIR}")
 
 # Dependencies: Debian packages only, as imported targets (see README, "Dependencies").
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
