@@ -125,10 +125,7 @@ Expression ExpressionFromJsonText(std::string_view text, std::string_view origin
   const std::string where(origin);
   const json root = jsonio::Parse(text, origin);
   jsonio::CheckHeader(root, kExpressionFormat, kExpressionFormatVersion, origin);
-  const std::string scheme = jsonio::StringField(root, "scheme", where);
-  Require(scheme == landmarks::kSchemeName,
-          where + ".scheme: expected '" + std::string(landmarks::kSchemeName) + "', got '" +
-              scheme + "'");
+  jsonio::CheckScheme(root, origin);
   Expression e;
   e.name = jsonio::StringField(root, "name", where);
   const std::string kind = jsonio::StringField(root, "kind", where);

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "expcap/base/error.h"
+#include "expcap/landmarks/scheme.h"
 
 namespace expcap::normalize::jsonio {
 
@@ -131,6 +132,14 @@ void CheckHeader(const json& root, std::string_view format, int version,
   Require(v >= 1 && v <= version, where + ": " + std::string(format) + " version " +
                                       std::to_string(v) + " is not supported (this expcap reads "
                                       "up to " + std::to_string(version) + ")");
+}
+
+void CheckScheme(const json& root, std::string_view origin) {
+  const std::string where(origin);
+  const std::string scheme = StringField(root, "scheme", where);
+  Require(scheme == landmarks::kSchemeName,
+          where + ".scheme: expected '" + std::string(landmarks::kSchemeName) + "', got '" +
+              scheme + "'");
 }
 
 std::string ReadFileText(const std::filesystem::path& path) {

@@ -117,10 +117,7 @@ Motion MotionFromJsonText(std::string_view text, std::string_view origin) {
   const std::string where(origin);
   const json root = jsonio::Parse(text, origin);
   jsonio::CheckHeader(root, kMotionFormat, kMotionFormatVersion, origin);
-  const std::string scheme = jsonio::StringField(root, "scheme", where);
-  Require(scheme == landmarks::kSchemeName,
-          where + ".scheme: expected '" + std::string(landmarks::kSchemeName) + "', got '" +
-              scheme + "'");
+  jsonio::CheckScheme(root, origin);
   Motion motion;
   const std::string method = jsonio::StringField(root, "method", where);
   const auto m = MethodFromName(method);

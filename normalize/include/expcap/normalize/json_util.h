@@ -40,6 +40,9 @@ nlohmann::json Parse(std::string_view text, std::string_view origin);
 void CheckHeader(const nlohmann::json& root, std::string_view format, int version,
                  std::string_view origin);
 
+// Throws unless root["scheme"] names the point scheme expcap uses (landmarks::kSchemeName).
+void CheckScheme(const nlohmann::json& root, std::string_view origin);
+
 // Reads a whole file into a string; throws expcap::Error naming it when it cannot be read.
 std::string ReadFileText(const std::filesystem::path& path);
 
