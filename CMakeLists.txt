@@ -15,8 +15,11 @@ option(EXPCAP_BUILD_BENCH "Build the benchmarks" ON)
 
 # ccache when present: the same sources get built in several build folders during development.
 find_program(EXPCAP_CCACHE ccache)
+# CCACHE_BASEDIR = the source tree: paths inside it are hashed relative to it, so a clone in another
+# folder (CI's, a git worktree) reuses the objects of this one.
 if(EXPCAP_CCACHE)
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${EXPCAP_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR}
+      ${EXPCAP_CCACHE})
 endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
