@@ -10,6 +10,10 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libsqlite3-dev libsqlitecpp-dev sqlite3
   libdlib-dev libdlib-data
+  libcairo2-dev fonts-dejavu-core
+  mecab mecab-ipadic-utf8 libmecab-dev libespeak-ng-dev espeak-ng
+  libssl-dev
+  clang libclang-rt-14-dev parallel
   ccache time
 )
 
