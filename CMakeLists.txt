@@ -53,12 +53,12 @@ set(EXPCAP_DLIB_MODEL "/usr/share/dlib/shape_predictor_68_face_landmarks.dat" CA
 
 # Layers, bottom to top; a lower one never includes a higher one:
 #   base -> landmarks, capture, viz -> samples, tracking -> normalize -> averaging -> library
-#   -> caricature -> cli
+#   -> caricature -> animation, speech -> batch -> cli
 add_subdirectory(base)
 add_subdirectory(landmarks)
 add_subdirectory(capture)
 add_subdirectory(samples)
-foreach(dir viz tracking normalize averaging library caricature)
+foreach(dir viz tracking normalize averaging library caricature animation speech batch)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
     add_subdirectory(${dir})
   endif()
