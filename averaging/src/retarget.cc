@@ -27,6 +27,12 @@ void RetargetOptions::Check() const {
           "retarget options: fps must be >= 0 (0: the expression's), got " + std::to_string(fps));
 }
 
+int RetargetOwnFrames(const Expression& expression, const RetargetOptions& options) {
+  if (options.extrapolation <= 0) return expression.num_frames();
+  return expression.apex_index + 1 +
+         std::max(1, static_cast<int>(std::lround(options.extrapolation * expression.apex_index)));
+}
+
 std::vector<Shape> RetargetDisplacements(const Expression& expression,
                                          const RetargetOptions& options) {
   options.Check();
@@ -40,7 +46,7 @@ std::vector<Shape> RetargetDisplacements(const Expression& expression,
                            "': its apex is its first frame");
     track.resize(static_cast<size_t>(apex) + 1);
     const Shape slope = (track[static_cast<size_t>(apex)] - track[0]) * (1.0 / apex);
-    const int extra = std::max(1, static_cast<int>(std::lround(options.extrapolation * apex)));
+    const int extra = RetargetOwnFrames(expression, options) - apex - 1;
     for (int j = 1; j <= extra; ++j) {
       track.push_back(track[static_cast<size_t>(apex)] + slope * static_cast<double>(j));
     }
@@ -49,23 +55,20 @@ std::vector<Shape> RetargetDisplacements(const Expression& expression,
   return track;
 }
 
+double RetargetFps(const Expression& expression, const RetargetOptions& options) {
+  if (options.fps > 0) return options.fps;
+  const int own_frames = RetargetOwnFrames(expression, options);
+  const int frames = options.num_frames > 0 ? options.num_frames : own_frames;
+  return own_frames > 1 && frames > 1
+             ? expression.fps * (static_cast<double>(frames) - 1) / (own_frames - 1)
+             : expression.fps;
+}
+
 landmarks::ShapeSequence Retarget(const Expression& expression, const Shape& neutral_in_image,
                                   const RetargetOptions& options) {
   Require(neutral_in_image.AllFinite(), "retarget: the target face has non-finite points");
   const std::vector<Shape> track = RetargetDisplacements(expression, options);
-  // Frames before resampling, after extrapolation, to keep the duration when resampling.
-  const int own_frames = static_cast<int>(
-      options.extrapolation > 0
-          ? expression.apex_index + 1 +
-                std::max(1, static_cast<int>(std::lround(options.extrapolation *
-                                                         expression.apex_index)))
-          : expression.num_frames());
-  const double fps =
-      options.fps > 0 ? options.fps
-                      : (own_frames > 1 && track.size() > 1
-                             ? expression.fps * (static_cast<double>(track.size()) - 1) /
-                                   (own_frames - 1)
-                             : expression.fps);
+  const double fps = RetargetFps(expression, options);
 
   landmarks::Affine2d canonical_from_image;
   try {

@@ -121,11 +121,16 @@ void VideoWriter::Impl::Setup() {
   int rc = avformat_alloc_output_context2(&raw_format, nullptr, nullptr, path_.c_str());
   if (rc < 0 || raw_format == nullptr) {
     Fail("no container format for extension '" + path_.extension().string() +
-         "' (use .mp4, .mkv, .avi, .mov)");
+         "' (use .mp4, .mkv, .avi, .mov, .gif)");
   }
   format_.reset(raw_format);
 
-  const AVCodec* codec = avcodec_find_encoder_by_name(options_.codec.c_str());
+  // A .gif holds only GIF frames: the default codec (H.264) becomes FFmpeg's gif encoder there,
+  // which ChoosePixelFormat feeds with its first format, rgb8 (a fixed 3-3-2 palette, dithered by
+  // swscale): enough for line drawings, not for photographs.
+  const bool gif = std::string(format_->oformat->name) == "gif";
+  const std::string codec_name = gif && options_.codec == "libx264" ? "gif" : options_.codec;
+  const AVCodec* codec = avcodec_find_encoder_by_name(codec_name.c_str());
   if (codec == nullptr && options_.codec == "libx264") {
     codec = avcodec_find_encoder_by_name("mpeg4");  // FFmpeg built without libx264
   }

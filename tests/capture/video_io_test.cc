@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "capture_test_util.h"
 #include "expcap/base/error.h"
@@ -182,6 +183,35 @@ TEST(VideoIo, OddSizesArePaddedNotCropped) {
     }
     EXPECT_EQ(n, 10) << codec;
   }
+}
+
+// .gif: the default codec becomes FFmpeg's gif encoder (a fixed 256-colour palette): every frame
+// is in the file at its rate, and a drawing's flat colours survive the palette.
+TEST(VideoIo, GifHoldsEveryFrameOfADrawing) {
+  TempDir dir;
+  const auto path = dir / "drawing.gif";
+  std::vector<cv::Mat> frames;
+  for (int k = 0; k < 12; ++k) {
+    cv::Mat f(120, 160, CV_8UC3, cv::Scalar(255, 255, 255));
+    cv::circle(f, {40 + 6 * k, 60}, 20, cv::Scalar(0, 0, 0), 3);
+    cv::rectangle(f, {100, 20}, {140, 50}, cv::Scalar(0, 0, 255), cv::FILLED);
+    frames.push_back(f);
+  }
+  VideoWriterOptions options;
+  options.fps = 20;
+  EXPECT_EQ(WriteClip(path, frames, options), "gif");
+  auto reader = VideoReader::Open(path);
+  EXPECT_EQ(reader->info().codec, "gif");
+  EXPECT_EQ(reader->info().width, 160);
+  Frame frame;
+  int n = 0;
+  while (reader->Read(&frame)) {
+    ASSERT_LT(n, 12);
+    EXPECT_NEAR(frame.timestamp_s, n / 20.0, 0.011) << n;
+    EXPECT_GT(Psnr(frames[static_cast<size_t>(n)], frame.bgr), 25.0) << n;
+    ++n;
+  }
+  EXPECT_EQ(n, 12);
 }
 
 TEST(VideoIo, FrameSizeFromTheFirstFrame) {

@@ -42,4 +42,11 @@ landmarks::ShapeSequence Retarget(const Expression& expression,
 std::vector<landmarks::Shape> RetargetDisplacements(const Expression& expression,
                                                     const RetargetOptions& options);
 
+// Frames of the expression after options.extrapolation, before options.num_frames resamples
+// them: output frame j of RetargetDisplacements shows time j * (own - 1) / (frames - 1) of it.
+int RetargetOwnFrames(const Expression& expression, const RetargetOptions& options);
+// Frames per second of what Retarget returns: options.fps, else the expression's, scaled so
+// that resampling keeps the duration.
+double RetargetFps(const Expression& expression, const RetargetOptions& options);
+
 }  // namespace expcap::averaging

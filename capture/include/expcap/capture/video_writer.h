@@ -22,7 +22,8 @@ struct VideoWriterOptions {
 
 class VideoWriter {
  public:
-  // Container from the extension (.mp4, .mkv, .avi, ...). Frame size fixed by the first frame
+  // Container from the extension (.mp4, .mkv, .avi, ...; .gif uses the gif encoder with a fixed
+  // 256-colour palette, for drawings). Frame size fixed by the first frame
   // when width/height are 0. Odd sizes: 4:2:0 formats (yuv420p) need even sizes, so an odd width
   // or height is padded by one column/row repeating the last one; the file is then (width+1) x
   // (height+1) and its top-left width x height pixels are the frames given. Writes to a temporary

@@ -1,0 +1,101 @@
+// Expressions on caricatures (paper 6.2 step 3 and 6.3): an expression (an average from the
+// library, or a person's own motion) played on a caricature, in the caricature's canonical
+// frame, with each part's motion scaled to that part's exaggeration (motion_scaling.h), linear
+// extrapolation past the apex (6.3, Fig. 10; averaging::RetargetDisplacements), optionally the
+// recording's own head translation and roll, and every frame kept within the caricature
+// constraints.
+//
+// Frames: the caricature's canonical frame is its own triangle normalisation
+// (normalize::TriangleCanonicalFromImage of caricature_in_image), as `expcap retarget` uses for a
+// real face; results are mapped back with its inverse into the caricature's image coordinates.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "expcap/animation/motion_scaling.h"
+#include "expcap/averaging/expression.h"
+#include "expcap/base/progress.h"
+#include "expcap/landmarks/shape.h"
+#include "expcap/normalize/motion.h"
+
+namespace expcap::animation {
+
+// Head motion of a recording, relative to its neutral frame: per frame of the driving motion,
+// the similarity mapping the neutral frame's image pixels to that frame's (nullopt: unknown, a
+// lost frame; filled from its neighbours).
+struct HeadMotion {
+  // The neutral frame's normalisation: turns the image-pixel head motion into canonical units,
+  // so that a face half the size moves half as far.
+  landmarks::Affine2d neutral_canonical_from_image = landmarks::IdentityAffine();
+  std::vector<std::optional<landmarks::Affine2d>> image_from_neutral_image;
+};
+
+// From the tracker's stabilising transforms (paper 6.1 step 2, FrameRecord::stabilized_from_image,
+// fixed on the inner eye corners): frame k's head motion is inverse(stabilized_from_image_k) *
+// stabilized_from_image_neutral. `neutral_index` indexes track.frames. Throws expcap::Error if
+// the neutral frame was not tracked or carries no stabilising transform.
+HeadMotion HeadMotionFromTrack(const landmarks::ShapeSequence& track_in_image, int neutral_index);
+// From a motion's per-frame canonical_from_image (the normalisation triangle): frame k's head
+// motion is inverse(canonical_from_image_k) * canonical_from_image_neutral. Throws
+// expcap::Error if the neutral frame has no transform.
+HeadMotion HeadMotionFromMotion(const normalize::Motion& motion);
+
+// A person's whole recording as their own expression (6.3), frame for frame: the motion's
+// displacements (gaps filled linearly, held at the ends), apex at the largest one. Throws
+// expcap::Error if fewer than two frames are valid.
+averaging::Expression ExpressionFromMotion(const normalize::Motion& motion, std::string name);
+
+struct AnimateOptions {
+  MotionScalingOptions scaling;
+  // Linear extrapolation past the apex, as averaging::RetargetOptions::extrapolation (6.3):
+  // 0 off; e continues the onset-to-apex line for e times that duration. Range [0, 10].
+  double extrapolation = 0.0;
+  // Frames of the output (0: the expression's own, after extrapolation), and their rate
+  // (0: the expression's, scaled so resampling keeps the duration).
+  int num_frames = 0;
+  double fps = 0.0;
+  // Gain on the recording's head translation and roll (0: a still head, 1: as recorded). Needs
+  // a HeadMotion with as many frames as the expression. Head scale (distance to the camera) is
+  // not carried over. Range [0, 5].
+  double head_motion = 0.0;
+  void Check() const;  // throws expcap::Error naming the bad field
+};
+
+struct AnimationFrame {
+  // The animated caricature in its canonical frame and in image coordinates.
+  landmarks::Shape in_canonical;
+  landmarks::Shape in_image;
+  // The frame's head motion as a map of the caricature's image coordinates (identity without
+  // head motion): what rigid layers drawn with the face, such as the hair, go through.
+  landmarks::Affine2d head_in_image = landmarks::IdentityAffine();
+};
+
+struct Animation {
+  std::vector<AnimationFrame> frames;
+  double fps = 25.0;
+  PartScales scales;                      // the per-part factors applied (gain included)
+  landmarks::Shape caricature_in_canonical;  // the neutral caricature, its own canonical frame
+  landmarks::Affine2d image_from_canonical = landmarks::IdentityAffine();  // of the caricature
+  // The frames as a track in the caricature's image coordinates (every frame successful),
+  // timestamps k / fps; `source` and `generator` for its metadata.
+  landmarks::ShapeSequence ToSequence(const std::string& source,
+                                      const std::string& generator) const;
+};
+
+// Plays `expression` on the caricature `caricature_in_image` of the face `reference_in_image`
+// (the face the caricature was made from; pass the same shape twice for a real, unexaggerated
+// face). Frame k in the caricature's canonical frame:
+//     q_k = caricature_neutral + ScaleDisplacement(d_k, scales)
+// then the head motion (rotation by head_motion * roll about the canonical origin, plus
+// head_motion * translation), then mapped into the image. d_k: the expression's displacements
+// after extrapolation and resampling. `head` may be null unless options.head_motion > 0.
+// Throws expcap::Error on bad options, a face that cannot be normalised, or head motion whose
+// frame count differs from the expression's. progress: frames done of the total.
+Animation Animate(const averaging::Expression& expression,
+                  const landmarks::Shape& reference_in_image,
+                  const landmarks::Shape& caricature_in_image, const AnimateOptions& options,
+                  const HeadMotion* head = nullptr, ProgressFn progress = {});
+
+}  // namespace expcap::animation

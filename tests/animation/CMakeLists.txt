@@ -1,0 +1,5 @@
+# animation tests (paper 6.3): motion scaled to the exaggeration, own motion reproduced,
+# extrapolation, head motion.
+expcap_add_test(animation animation
+  SRCS motion_scaling_test.cc animate_test.cc frame_output_test.cc
+  LINK expcap::animation expcap::samples expcap::capture)
