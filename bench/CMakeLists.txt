@@ -16,3 +16,8 @@ add_executable(track_bench track_bench.cc)
 target_link_libraries(track_bench PRIVATE expcap::tracking expcap::capture expcap::samples
   benchmark::benchmark)
 expcap_set_warnings(track_bench)
+
+# Face drawing per 512 x 512 frame (Cairo) vs OpenCV polylines, for the animation's frame budget.
+add_executable(face_drawing_bench face_drawing_bench.cc)
+target_link_libraries(face_drawing_bench PRIVATE expcap::viz expcap::samples benchmark::benchmark)
+expcap_set_warnings(face_drawing_bench)

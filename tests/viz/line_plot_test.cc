@@ -13,12 +13,17 @@
 
 #include "expcap/base/error.h"
 #include "test_support.h"
+#include "xml_check.h"
 
 namespace expcap::viz {
 namespace {
 
 using ::testing::HasSubstr;
 using expcap::testing::TempDir;
+using expcap::viz::testing::SameColour;
+using expcap::viz::testing::SvgPath;
+using expcap::viz::testing::SvgPaths;
+using expcap::viz::testing::WellFormedXml;
 
 bool IsColour(const cv::Vec3b& px, Colour c, int tol = 12) {
   return std::abs(px[0] - c.b) <= tol && std::abs(px[1] - c.g) <= tol && std::abs(px[2] - c.r) <= tol;
@@ -222,66 +227,6 @@ TEST(LinePlot, NonFiniteValuesBreakTheLine) {
   EXPECT_GT(left, 50);
 }
 
-// Minimal well-formedness check: every tag closed in order, attributes quoted, no raw '<' or
-// stray '&' in text.
-bool WellFormedXml(const std::string& xml, std::string* why) {
-  std::vector<std::string> stack;
-  size_t i = 0;
-  bool root_seen = false;
-  while (i < xml.size()) {
-    if (xml[i] != '<') {
-      if (xml[i] == '&') {
-        const size_t semi = xml.find(';', i);
-        const std::string ent = xml.substr(i, semi == std::string::npos ? 0 : semi - i + 1);
-        if (ent != "&amp;" && ent != "&lt;" && ent != "&gt;" && ent != "&quot;" && ent != "&apos;") {
-          *why = "bad entity at " + std::to_string(i);
-          return false;
-        }
-      }
-      if (stack.empty() && root_seen && !std::isspace(static_cast<unsigned char>(xml[i]))) {
-        *why = "text after the root element";
-        return false;
-      }
-      ++i;
-      continue;
-    }
-    const size_t end = xml.find('>', i);
-    if (end == std::string::npos) {
-      *why = "unclosed tag";
-      return false;
-    }
-    std::string tag = xml.substr(i + 1, end - i - 1);
-    i = end + 1;
-    if (tag.starts_with("?")) continue;
-    if (tag.starts_with("/")) {
-      if (stack.empty() || stack.back() != tag.substr(1)) {
-        *why = "mismatched </" + tag.substr(1) + ">";
-        return false;
-      }
-      stack.pop_back();
-      continue;
-    }
-    const bool self_closing = tag.ends_with("/");
-    if (self_closing) tag.pop_back();
-    const std::string name = tag.substr(0, tag.find_first_of(" \n\t"));
-    // Quotes must balance inside the tag.
-    if (std::count(tag.begin(), tag.end(), '"') % 2 != 0 || tag.find('<') != std::string::npos) {
-      *why = "bad attributes in <" + name + ">";
-      return false;
-    }
-    if (stack.empty()) {
-      if (root_seen) {
-        *why = "two root elements";
-        return false;
-      }
-      root_seen = true;
-    }
-    if (!self_closing) stack.push_back(name);
-  }
-  if (!stack.empty()) *why = "unclosed <" + stack.back() + ">";
-  return stack.empty() && root_seen;
-}
-
 TEST(LinePlot, SvgIsWellFormedXmlContainingTheSeries) {
   LinePlot plot;
   plot.title = "error <of> tracker & friends";
@@ -297,28 +242,53 @@ TEST(LinePlot, SvgIsWellFormedXmlContainingTheSeries) {
   }
   a.y[10] = NAN;  // two pieces
   Series b = Constant("gamma", 3.0, kBlue);
+  // Not collinear: Cairo merges collinear segments of a path into one.
+  for (size_t i = 0; i < b.y.size(); ++i) b.y[i] += 0.5 * (i % 2);
   p.series = {a, b};
   plot.panels.push_back(p);
   const std::string svg = RenderLinePlotSvg(plot);
   std::string why;
   EXPECT_TRUE(WellFormedXml(svg, &why)) << why;
   EXPECT_THAT(svg, HasSubstr("<svg xmlns=\"http://www.w3.org/2000/svg\""));
-  EXPECT_THAT(svg, HasSubstr("error &lt;of&gt; tracker &amp; friends"));
-  // One polyline per unbroken piece: 10 + 19 points for alpha, 101 for gamma.
-  size_t alpha = 0, pos = 0;
-  while ((pos = svg.find("data-series=\"alpha &amp; beta\"", pos)) != std::string::npos) {
-    ++alpha;
+  // One stroked path per unbroken piece: two for alpha (palette colour 0), one of 101 points for
+  // gamma (blue); the legend's two-point sample lines do not count.
+  const std::vector<SvgPath> paths = SvgPaths(svg);
+  const Colour alpha_colour = PaletteColour(0);
+  int alpha_pieces = 0, gamma_pieces = 0;
+  for (const SvgPath& path : paths) {
+    if (!path.stroke || path.points <= 2) continue;
+    if (SameColour(*path.stroke, alpha_colour)) ++alpha_pieces;
+    if (SameColour(*path.stroke, kBlue)) {
+      ++gamma_pieces;
+      EXPECT_EQ(path.points, 101);
+    }
+  }
+  EXPECT_EQ(alpha_pieces, 2);
+  EXPECT_EQ(gamma_pieces, 1);
+  EXPECT_THAT(svg, HasSubstr("stroke-dasharray"));  // the threshold line
+  // Text is set as glyph outlines: at least one glyph use per visible character of the titles.
+  size_t uses = 0, pos = 0;
+  while ((pos = svg.find("xlink:href=\"#glyph", pos)) != std::string::npos) {
+    ++uses;
     ++pos;
   }
-  EXPECT_EQ(alpha, 2u);
-  const size_t g = svg.find("data-series=\"gamma\"");
-  ASSERT_NE(g, std::string::npos);
-  const size_t pts = svg.find("points=\"", g);
-  const std::string list = svg.substr(pts + 8, svg.find('"', pts + 8) - pts - 8);
-  EXPECT_EQ(std::count(list.begin(), list.end(), ',') , 101);
-  EXPECT_THAT(svg, HasSubstr("stroke-dasharray"));  // the threshold line
-  EXPECT_THAT(svg, HasSubstr(">time (s)</text>"));
-  EXPECT_THAT(svg, HasSubstr("rotate(-90)"));  // vertical y-axis title
+  const std::string titles = plot.title + plot.x_title + p.y_title;
+  EXPECT_GE(uses, static_cast<size_t>(std::count_if(titles.begin(), titles.end(),
+                                                    [](char ch) { return ch != ' '; })));
+}
+
+TEST(LinePlot, PdfIsAPdfDocument) {
+  LinePlot plot;
+  Panel p;
+  p.series.push_back(Constant("a", 1.0, kRed));
+  plot.panels.push_back(p);
+  const std::string pdf = RenderLinePlot(plot, "pdf");
+  ASSERT_GT(pdf.size(), 200u);
+  EXPECT_EQ(pdf.substr(0, 5), "%PDF-");
+  EXPECT_NE(pdf.find("%%EOF", pdf.size() - 32), std::string::npos);
+  TempDir dir;
+  WriteLinePlot(plot, dir / "a.pdf");
+  EXPECT_GT(std::filesystem::file_size(dir / "a.pdf"), 200u);
 }
 
 // A title too long for the width (compare puts two file names in it) is shrunk and wrapped onto

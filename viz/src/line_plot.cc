@@ -7,9 +7,7 @@
 #include <cstdio>
 #include <limits>
 
-#include <opencv2/imgcodecs.hpp>
-
-#include "canvas.h"
+#include "cairo_canvas.h"
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
 
@@ -306,7 +304,7 @@ void DrawPlot(const LinePlot& plot, const LinePlotOptions& o, Canvas& c) {
       const Colour col = SeriesColour(s, static_cast<int>(si));
       std::vector<cv::Point2d> piece;
       auto flush = [&] {
-        if (s.line) c.Polyline(piece, col, s.line_width * l.s, s.label);
+        if (s.line) c.Polyline(piece, col, s.line_width * l.s);
         piece.clear();
       };
       for (size_t i = 0; i < s.x.size(); ++i) {
@@ -430,10 +428,11 @@ void DrawPlot(const LinePlot& plot, const LinePlotOptions& o, Canvas& c) {
   }
 }
 
-std::string LowerExtension(const std::filesystem::path& path) {
-  std::string ext = path.extension().string();
-  for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  return ext;
+// Draws the validated plot on a page of the given format.
+void DrawOnPage(const LinePlot& plot, const LinePlotOptions& options, internal::Page& page) {
+  Canvas canvas(page.cr());
+  DrawPlot(plot, options, canvas);
+  canvas.Check("drawing the plot");
 }
 
 }  // namespace
@@ -470,34 +469,38 @@ cv::Mat RenderLinePlotPng(const LinePlot& plot, const LinePlotOptions& options) 
   options.Check();
   Validate(plot);
   const Layout l = MakeLayout(plot, options);
-  cv::Mat image(l.height, l.width, CV_8UC3, cv::Scalar(255, 255, 255));
-  internal::ImageCanvas canvas(image);
-  DrawPlot(plot, options, canvas);
-  return image;
+  internal::Page page(internal::PageFormat::kPng, l.width, l.height);
+  DrawOnPage(plot, options, page);
+  return page.Bgr();
 }
 
-std::string RenderLinePlotSvg(const LinePlot& plot, const LinePlotOptions& options) {
+std::string RenderLinePlot(const LinePlot& plot, const std::string& format,
+                           const LinePlotOptions& options) {
+  const auto f = internal::FormatOfPath("plot." + format);
+  Require(f.has_value(), "unknown plot format '" + format + "' (expected png, svg or pdf)");
   options.Check();
   Validate(plot);
   const Layout l = MakeLayout(plot, options);
-  internal::SvgCanvas canvas(l.width, l.height);
-  DrawPlot(plot, options, canvas);
-  return canvas.Finish();
+  internal::Page page(*f, l.width, l.height);
+  DrawOnPage(plot, options, page);
+  return page.Finish();
+}
+
+std::string RenderLinePlotSvg(const LinePlot& plot, const LinePlotOptions& options) {
+  return RenderLinePlot(plot, "svg", options);
 }
 
 void WriteLinePlot(const LinePlot& plot, const std::filesystem::path& path,
                    const LinePlotOptions& options) {
-  const std::string ext = LowerExtension(path);
-  if (ext == ".svg") {
-    WriteFileAtomically(path, RenderLinePlotSvg(plot, options));
-    return;
-  }
-  Require(ext == ".png", path.string() + ": unknown plot file type '" + ext +
-                             "' (expected .png or .svg)");
-  const cv::Mat image = RenderLinePlotPng(plot, options);
-  std::vector<uint8_t> bytes;
-  Require(cv::imencode(".png", image, bytes), path.string() + ": PNG encoding failed");
-  WriteFileAtomically(path, std::string(bytes.begin(), bytes.end()));
+  const auto format = internal::FormatOfPath(path);
+  Require(format.has_value(), path.string() + ": unknown plot file type '" +
+                                  path.extension().string() + "' (expected .png, .svg or .pdf)");
+  options.Check();
+  Validate(plot);
+  const Layout l = MakeLayout(plot, options);
+  internal::Page page(*format, l.width, l.height);
+  DrawOnPage(plot, options, page);
+  WriteFileAtomically(path, page.Finish());
 }
 
 }  // namespace expcap::viz

@@ -1,5 +1,5 @@
-// Line plots people can read, as PNG (OpenCV drawing, antialiased) or SVG (text written here),
-// chosen by the output file's extension. A plot is one or more panels stacked vertically that share
+// Line plots people can read, as PNG, SVG or PDF, chosen by the output file's extension; one
+// Cairo code path draws all three (antialiased, DejaVu Sans text), so they look the same. A plot is one or more panels stacked vertically that share
 // the x axis; each panel has its own y axis, series, optional mean +- std bands and an optional
 // horizontal threshold line.
 #pragma once
@@ -74,10 +74,13 @@ struct LinePlotOptions {
 // no panel, a series has x/y (or band) of different lengths, or nothing to draw (no finite point
 // and no span).
 cv::Mat RenderLinePlotPng(const LinePlot& plot, const LinePlotOptions& options = {});
-// The same plot as SVG text (one <polyline> per unbroken series piece, each with a
-// data-series attribute carrying the series label).
+// The same plot as a file's content: `format` "png", "svg" or "pdf" (SVG: one stroked <path> per
+// unbroken series piece; text as glyph outlines, so it looks the same without the font).
+std::string RenderLinePlot(const LinePlot& plot, const std::string& format,
+                           const LinePlotOptions& options = {});
 std::string RenderLinePlotSvg(const LinePlot& plot, const LinePlotOptions& options = {});
-// Writes .png or .svg (by extension, case-insensitive) atomically; other extensions are refused.
+// Writes .png, .svg or .pdf (by extension, case-insensitive) atomically; other extensions are
+// refused.
 void WriteLinePlot(const LinePlot& plot, const std::filesystem::path& path,
                    const LinePlotOptions& options = {});
 
