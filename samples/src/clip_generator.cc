@@ -350,6 +350,23 @@ Affine2d ClipGenerator::ImageFromFace(int k) const {
   return a;
 }
 
+cv::Mat ClipGenerator::RenderHairMask(int k) const {
+  const Model& m = *model_;
+  Require(k >= 0 && k < m.options.frames, "synthetic clip: frame " + std::to_string(k) +
+                                              " out of range [0, " +
+                                              std::to_string(m.options.frames) + ")");
+  const Affine2d image_from_face = ImageFromFace(k);
+  const std::vector<Eigen::Vector2d> verts_face = m.Vertices(TruthInFace(k));
+  std::vector<Eigen::Vector2d> verts_img;
+  verts_img.reserve(verts_face.size());
+  for (const auto& p : verts_face) verts_img.push_back(Transform(image_from_face, p));
+  cv::Mat frame(m.options.height, m.options.width, CV_8UC3, cv::Scalar(0, 0, 0));
+  WarpMesh(m.images.hair_bgra, m.vertices_in_tex, verts_img, m.triangles, frame);
+  cv::Mat coverage;
+  cv::extractChannel(frame, coverage, 0);
+  return coverage;
+}
+
 Shape ClipGenerator::TruthInImage(int k) const {
   return landmarks::Apply(ImageFromFace(k), TruthInFace(k));
 }

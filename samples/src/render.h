@@ -26,6 +26,9 @@ struct PersonImages {
   cv::Mat head_bgra;  // skin, features, hair, ears, neck, shirt; alpha 0 elsewhere (CV_8UC4)
   cv::Mat eyeballs;   // sclera, iris, pupil around both eyes (CV_8UC3), shown inside eye outlines
   cv::Mat cavity;     // mouth interior and upper teeth (CV_8UC3), shown inside the inner lips
+  // Hair coverage as a texture of its own: colour white, alpha = hair opacity (CV_8UC4), warped
+  // like head_bgra to give the exact hair region of a frame (ground truth for hair extraction).
+  cv::Mat hair_bgra;
 };
 
 // Everything about the head that moves with the face, rendered for `person` in `frame`.

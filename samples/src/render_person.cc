@@ -502,6 +502,10 @@ PersonImages RenderPersonImages(const Person& person, const TextureFrame& tf) {
     cv::split(bgr, ch);
     ch.push_back(a8);
     cv::merge(ch, out.head_bgra);
+    cv::Mat1b h8;
+    hair.convertTo(h8, CV_8U, 255.0);
+    const cv::Mat1b white(size, uchar{255});
+    cv::merge(std::vector<cv::Mat>{white, white, white, h8}, out.hair_bgra);
   }
 
   // --- Eyeballs: sclera, iris with radial streaks, pupil, a highlight -------------------------

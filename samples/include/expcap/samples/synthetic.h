@@ -128,6 +128,9 @@ class ClipGenerator {
   double TimestampOf(int k) const;  // k / fps, seconds
   // Frame k as 8-bit BGR width x height; *truth_in_image (if given) gets its exact 59 points.
   cv::Mat RenderFrame(int k, landmarks::Shape* truth_in_image = nullptr) const;
+  // Where frame k shows hair: coverage 0..255 (CV_8U, width x height), the ground truth of hair
+  // extraction (caricature/hair.h). Hair never covers the visible face or the jaw points.
+  cv::Mat RenderHairMask(int k) const;
   landmarks::Shape TruthInFace(int k) const;       // neutral + displacement, before head motion
   landmarks::Affine2d ImageFromFace(int k) const;  // head motion of frame k (a similarity)
   landmarks::Shape TruthInImage(int k) const;      // ImageFromFace(k) applied to TruthInFace(k)
