@@ -1,4 +1,4 @@
-// expcap compare TRACK REFERENCE [--plot OUT.png|.svg] [--json] [--threshold PCT]: per-frame error
+// expcap compare TRACK REFERENCE [--plot OUT.png|.svg|.pdf] [--json] [--threshold PCT]: per-frame error
 // of a track against a reference (any points file: .json, .csv, .pts), as mean point-to-point
 // distance over the reference's inter-ocular distance (outer eye corners). The metric itself is
 // landmarks::CompareSequences; this file only parses, prints and plots.
@@ -248,7 +248,7 @@ void RunCompare(const CompareArgs& args) {
   options.threshold = args.threshold_pct / 100.0;
   options.Check();
   if (!args.plot.empty()) {
-    RequireExtension(args.plot, {".png", ".svg"}, "--plot", "a .png or .svg file name");
+    RequireExtension(args.plot, {".png", ".svg", ".pdf"}, "--plot", "a .png, .svg or .pdf file name");
     RequireOutputFolder(args.plot, "--plot");
     RequireNotAnInput(args.plot, args.track, "--plot", "track file");
     RequireNotAnInput(args.plot, args.reference, "--plot", "reference file");
@@ -276,7 +276,7 @@ void RegisterCompare(CLI::App& app, const GlobalFlags& /*flags*/) {
   cmd->add_option("TRACK", args->track, "Points file to evaluate (.json, .csv or .pts)")->required();
   cmd->add_option("REFERENCE", args->reference, "Reference points file (.json, .csv or .pts)")
       ->required();
-  cmd->add_option("--plot", args->plot, "Also draw the error over time to this .png or .svg file");
+  cmd->add_option("--plot", args->plot, "Also draw the error over time to this .png, .svg or .pdf file");
   cmd->add_flag("--json", args->json, "Print JSON instead of text");
   cmd->add_option("--threshold", args->threshold_pct,
                   "Error threshold in % of the IOD for the 'frames over' figure")

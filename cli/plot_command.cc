@@ -1,4 +1,4 @@
-// expcap plot MOTION|EXPRESSION -o OUT.png|OUT.svg [--points 47,53] [--parts mouth,brow_left]:
+// expcap plot MOTION|EXPRESSION -o OUT.png|OUT.svg|OUT.pdf [--points 47,53] [--parts mouth,brow_left]:
 // displacement trajectories of chosen points or parts over time, x and y in two panels, in the
 // canonical frame; an expression's mean is drawn with its +- 1 standard deviation band.
 #include <cstdio>
@@ -164,7 +164,7 @@ void RegisterPlot(CLI::App& app, const GlobalFlags& /*flags*/) {
       "y panels; an average with its spread band)");
   cmd->add_option("input", args->input, "Motion (expcap normalize) or expression file (.json)")
       ->required();
-  cmd->add_option("-o,--output", args->output, "Plot to write (.png or .svg)")->required();
+  cmd->add_option("-o,--output", args->output, "Plot to write (.png, .svg or .pdf)")->required();
   cmd->add_option("--points", args->points, "Point indices, e.g. 47,53 (default: mouth corners "
                                             "and lip centres)")
       ->delimiter(',');

@@ -133,7 +133,7 @@ void RegisterSegment(CLI::App& app, const GlobalFlags& /*flags*/) {
       "Find the expression segments (onset, apex, offset) of a motion file from its motion "
       "magnitude over time");
   cmd->add_option("motion", args->motion, "Motion file (expcap normalize)")->required();
-  cmd->add_option("--plot", args->plot, "Also plot the magnitude and segments (.png or .svg)");
+  cmd->add_option("--plot", args->plot, "Also plot the magnitude and segments (.png, .svg or .pdf)");
   cmd->add_flag("--json", args->json, "Print the segments as JSON");
   cmd->add_option("--smoothing", args->options.smoothing_s,
                   "Gaussian smoothing of the magnitude, seconds (sigma)")

@@ -139,8 +139,11 @@ TEST(CompareCli, TextReportAndPlot) {
   std::ifstream in(svg);
   std::stringstream ss;
   ss << in.rdbuf();
-  EXPECT_THAT(ss.str(), HasSubstr("data-series=\"track vs reference\""));
-  EXPECT_THAT(ss.str(), HasSubstr("error (% of IOD)"));
+  // Cairo's SVG: the series as stroked paths, the text as glyph outlines.
+  EXPECT_THAT(ss.str(), HasSubstr("<svg xmlns=\"http://www.w3.org/2000/svg\""));
+  EXPECT_THAT(ss.str(), HasSubstr("<path style=\"fill:none;stroke-width:"));
+  EXPECT_THAT(ss.str(), HasSubstr("xlink:href=\"#glyph"));
+  EXPECT_THAT(ss.str(), HasSubstr("</svg>"));
 }
 
 TEST(CompareCli, PtsAgainstATrackUsesFrameZero) {
@@ -179,7 +182,7 @@ TEST(CompareCli, BadInputGivesOneLineErrors) {
   r = RunCommand(Bin() + " compare " + (dir / "track.csv").string() + " " + ref + " --plot " +
                  (dir / "plot.gif").string());
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_THAT(r.err, HasSubstr("expected a .png or .svg"));
+  EXPECT_THAT(r.err, HasSubstr("expected a .png, .svg or .pdf"));
   EXPECT_FALSE(std::filesystem::exists(dir / "plot.gif"));
 
   r = RunCommand(Bin() + " compare " + (dir / "track.csv").string() + " " + ref + " --threshold -3");
