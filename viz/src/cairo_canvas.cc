@@ -132,6 +132,27 @@ cv::Mat Page::Bgr() {
   return bgr;
 }
 
+FrameSurface::FrameSurface(cv::Mat& image_bgr) : image_(image_bgr) {
+  Require(!image_bgr.empty() && image_bgr.type() == CV_8UC3, "drawing: expected an 8-bit BGR image");
+  surface_.reset(cairo_image_surface_create(CAIRO_FORMAT_RGB24, image_bgr.cols, image_bgr.rows));
+  CheckCairo(cairo_surface_status(surface_.get()), "frame surface");
+  cairo_surface_flush(surface_.get());
+  cv::Mat dst(image_bgr.rows, image_bgr.cols, CV_8UC4, cairo_image_surface_get_data(surface_.get()),
+              static_cast<size_t>(cairo_image_surface_get_stride(surface_.get())));
+  cv::cvtColor(image_bgr, dst, cv::COLOR_BGR2BGRA);
+  cairo_surface_mark_dirty(surface_.get());
+  cr_.reset(cairo_create(surface_.get()));
+  CheckCairo(cairo_status(cr_.get()), "frame drawing context");
+}
+
+void FrameSurface::Commit() {
+  CheckCairo(cairo_status(cr_.get()), "drawing on a frame");
+  cairo_surface_flush(surface_.get());
+  const cv::Mat src(image_.rows, image_.cols, CV_8UC4, cairo_image_surface_get_data(surface_.get()),
+                    static_cast<size_t>(cairo_image_surface_get_stride(surface_.get())));
+  cv::cvtColor(src, image_, cv::COLOR_BGRA2BGR);
+}
+
 cv::Size2d TextExtent(const std::string& text, double size_px) {
   cairo_t* cr = MeasuringContext();
   SelectFont(cr, size_px);

@@ -70,6 +70,21 @@ class Page {
   ContextPtr cr_;
 };
 
+// An existing 8-bit BGR image as a Cairo drawing target: its pixels are copied into an RGB24 image
+// surface, drawn on, and copied back by Commit() (about 0.2 ms each way for 640 x 480).
+class FrameSurface {
+ public:
+  explicit FrameSurface(cv::Mat& image_bgr);
+  cairo_t* cr() { return cr_.get(); }
+  // Copies the drawing back into the image. Throws Error on any Cairo failure.
+  void Commit();
+
+ private:
+  cv::Mat& image_;
+  SurfacePtr surface_;
+  ContextPtr cr_;
+};
+
 enum class HAlign { kLeft, kCentre, kRight };
 enum class VAlign { kTop, kMiddle, kBaseline };
 

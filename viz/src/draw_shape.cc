@@ -3,8 +3,7 @@
 #include <cmath>
 #include <string>
 
-#include <opencv2/imgproc.hpp>
-
+#include "cairo_canvas.h"
 #include "expcap/base/error.h"
 
 namespace expcap::viz {
@@ -12,17 +11,10 @@ namespace {
 
 using landmarks::Part;
 
-constexpr int kShift = 4;  // sub-pixel drawing: coordinates in 1/16 pixel
-constexpr double kFixed = 1 << kShift;
-
 bool Finite(const Eigen::Vector2d& p) { return std::isfinite(p.x()) && std::isfinite(p.y()); }
 
-cv::Point Fixed(const Eigen::Vector2d& p) {
-  return {static_cast<int>(std::lround(p.x() * kFixed)), static_cast<int>(std::lround(p.y() * kFixed))};
-}
-
-// Points far outside the image would overflow OpenCV's fixed-point coordinates; they are not
-// drawn (they could not be seen anyway).
+// Points far outside the image would overflow Cairo's fixed-point coordinates (24.8 bits); they
+// are not drawn (they could not be seen anyway).
 bool Drawable(const Eigen::Vector2d& p, const cv::Mat& image) {
   const double margin = 4.0 * (image.cols + image.rows);
   return Finite(p) && std::abs(p.x()) < margin && std::abs(p.y()) < margin;
@@ -59,9 +51,18 @@ void DrawShape(cv::Mat& image_bgr, const landmarks::Shape& shape, const DrawShap
   Require(!image_bgr.empty(), "draw shape: the image is empty");
   Require(image_bgr.type() == CV_8UC3, "draw shape: expected an 8-bit BGR image, got type " +
                                            std::to_string(image_bgr.type()));
-  const int thickness = std::max(1, static_cast<int>(std::lround(options.line_width)));
+  internal::FrameSurface frame(image_bgr);
+  cairo_t* cr = frame.cr();
+  cairo_set_line_width(cr, options.line_width);
+  cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
+  cairo_set_line_join(cr, CAIRO_LINE_JOIN_ROUND);
+  // Labels: the OpenCV font scale of the options (Hershey simplex, cap height ~22 px at scale 1)
+  // as a cap height, so existing callers keep their label size.
+  const double label_px = options.label_scale * 22.0;
   for (Part part : landmarks::kAllParts) {
-    const cv::Scalar colour = options.colour ? *options.colour : PartColour(part);
+    const cv::Scalar c = options.colour ? *options.colour : PartColour(part);
+    const Colour colour{static_cast<uint8_t>(c[2]), static_cast<uint8_t>(c[1]), static_cast<uint8_t>(c[0])};
+    internal::SetColour(cr, colour);
     const auto idx = landmarks::PartPoints(part);
     if (options.contours && idx.size() >= 2) {
       const size_t n = idx.size();
@@ -70,24 +71,31 @@ void DrawShape(cv::Mat& image_bgr, const landmarks::Shape& shape, const DrawShap
         const Eigen::Vector2d& a = shape[idx[k]];
         const Eigen::Vector2d& b = shape[idx[(k + 1) % n]];
         if (!Drawable(a, image_bgr) || !Drawable(b, image_bgr)) continue;
-        cv::line(image_bgr, Fixed(a), Fixed(b), colour, thickness, cv::LINE_AA, kShift);
+        cairo_move_to(cr, a.x(), a.y());
+        cairo_line_to(cr, b.x(), b.y());
       }
+      cairo_stroke(cr);
     }
     for (int i : idx) {
       const Eigen::Vector2d& p = shape[i];
       if (!Drawable(p, image_bgr)) continue;
       if (options.points) {
-        cv::circle(image_bgr, Fixed(p), static_cast<int>(std::lround(options.point_radius * kFixed)),
-                   colour, cv::FILLED, cv::LINE_AA, kShift);
+        cairo_new_sub_path(cr);
+        cairo_arc(cr, p.x(), p.y(), options.point_radius, 0, 2 * M_PI);
+        cairo_fill(cr);
       }
-      if (options.labels) {
-        const cv::Point at(static_cast<int>(std::lround(p.x() + options.point_radius + 1)),
-                           static_cast<int>(std::lround(p.y() - options.point_radius - 1)));
-        cv::putText(image_bgr, std::to_string(i), at, cv::FONT_HERSHEY_SIMPLEX, options.label_scale,
-                    colour, 1, cv::LINE_AA);
+    }
+    if (options.labels) {
+      internal::Canvas canvas(cr);
+      for (int i : idx) {
+        const Eigen::Vector2d& p = shape[i];
+        if (!Drawable(p, image_bgr)) continue;
+        canvas.Text(std::to_string(i), {p.x() + options.point_radius + 1, p.y() - options.point_radius - 1},
+                    label_px, colour, internal::HAlign::kLeft, internal::VAlign::kBaseline);
       }
     }
   }
+  frame.Commit();
 }
 
 void DrawShapeWithReference(cv::Mat& image_bgr, const landmarks::Shape& shape,

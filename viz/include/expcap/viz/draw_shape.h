@@ -1,6 +1,7 @@
 // Drawing a 59-point shape onto a video frame or picture: points, part contours (closed for the
 // eyes and mouth, landmarks::PartIsClosed), one colour per part, optional index labels, and an
-// optional second shape (e.g. the reference) in a single other colour beneath it.
+// optional second shape (e.g. the reference) in a single other colour beneath it. Drawn with Cairo
+// (antialiased) like everything in viz/.
 #pragma once
 
 #include <optional>
@@ -18,7 +19,7 @@ struct DrawShapeOptions {
   bool labels = false;           // the point index next to each point
   double point_radius = 2.5;     // pixels
   double line_width = 1.0;       // pixels
-  double label_scale = 0.35;     // OpenCV font scale of the labels
+  double label_scale = 0.35;     // label size as an OpenCV font scale (cap height 22 px x scale)
   // Draw every part in this colour (BGR) instead of the per-part colours.
   std::optional<cv::Scalar> colour;
   void Check() const;  // throws Error for a non-positive radius/width/scale
