@@ -52,7 +52,15 @@ TEST(Cli, NormalizeSegmentPlot) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::ifstream svg(dir / "p.svg");
   const std::string text((std::istreambuf_iterator<char>(svg)), std::istreambuf_iterator<char>());
-  EXPECT_NE(text.find("mouth_corner_left"), std::string::npos);
+  // Cairo's SVG sets text as glyph outlines, so the series are found as stroked paths: at least
+  // one per selected point and coordinate, plus the legend's glyphs.
+  size_t stroked = 0;
+  for (size_t pos = 0; (pos = text.find("<path style=\"fill:none;stroke-width:", pos)) != std::string::npos; ++pos) {
+    ++stroked;
+  }
+  EXPECT_GE(stroked, 4u);
+  EXPECT_NE(text.find("xlink:href=\"#glyph"), std::string::npos);
+  EXPECT_NE(text.find("</svg>"), std::string::npos);
 }
 
 TEST(Cli, BadInputIsOneErrorLine) {
