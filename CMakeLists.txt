@@ -24,6 +24,7 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(ExpcapHelpers)
+include(GNUInstallDirs)  # install layout (cmake/ExpcapInstall.cmake)
 
 # Dependencies: Debian packages only, as imported targets (see README, "Dependencies").
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
@@ -64,6 +65,7 @@ foreach(dir viz tracking normalize averaging library caricature animation speech
   endif()
 endforeach()
 add_subdirectory(cli)
+include(ExpcapInstall)  # cmake --install, find_package(expcap), make package (issue 11)
 if(EXPCAP_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

@@ -1,4 +1,4 @@
 expcap_add_library(averaging
-  SRCS src/sha256.cc src/expression.cc src/align.cc src/average.cc src/retarget.cc
+  SRCS src/expression.cc src/align.cc src/average.cc src/retarget.cc
   PUBLIC_LINK expcap::normalize
   PRIVATE_LINK nlohmann_json::nlohmann_json)

@@ -14,6 +14,7 @@ add_executable(expcap
   plot_command.cc
   landmarks_command.cc
   track_command.cc
+  batch_command.cc
 )
 target_link_libraries(expcap PRIVATE expcap::base expcap::landmarks expcap::capture expcap::samples
   CLI11::CLI11 nlohmann_json::nlohmann_json)
@@ -23,3 +24,4 @@ target_link_libraries(expcap PRIVATE expcap::tracking)
 target_link_libraries(expcap PRIVATE expcap::normalize expcap::averaging)
 target_compile_definitions(expcap PRIVATE EXPCAP_VERSION="${PROJECT_VERSION}")
 expcap_set_warnings(expcap)
+target_link_libraries(expcap PRIVATE expcap::batch)

@@ -8,6 +8,9 @@ namespace expcap::cli {
 
 struct GlobalFlags {
   bool quiet = false;  // no progress output on stderr
+  // Threads a command may use (OpenCV's pool, FFmpeg's decoder); 0 = as many as cores. `expcap
+  // batch` runs its items with 1 so that --jobs N items use N cores, not N x cores.
+  int threads = 0;
 };
 
 void RegisterProbe(CLI::App& app, const GlobalFlags& flags);
@@ -20,5 +23,6 @@ void RegisterSegment(CLI::App& app, const GlobalFlags& flags);
 void RegisterPlot(CLI::App& app, const GlobalFlags& flags);
 void RegisterLandmarks(CLI::App& app, const GlobalFlags& flags);
 void RegisterTrack(CLI::App& app, const GlobalFlags& flags);
+void RegisterBatch(CLI::App& app, const GlobalFlags& flags);
 
 }  // namespace expcap::cli

@@ -1,8 +1,10 @@
-// expcap library add|list|show|average|export|import|remove --db LIB.sqlite ...: the expression
+// expcap library add|list|show|average|export|import|remove|merge --db LIB.sqlite ...: the expression
 // library of paper 6.2 / 6.3 (library/include/expcap/library/library.h).
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -15,6 +17,7 @@
 #include "expcap/library/exchange.h"
 #include "expcap/library/ingest.h"
 #include "expcap/library/library.h"
+#include "expcap/library/merge.h"
 #include "expcap/normalize/canonical.h"
 #include "expcap/normalize/motion.h"
 #include "progress_bar.h"
@@ -37,6 +40,10 @@ struct LibraryArgs {
   // export / import
   std::string format = "json", output, input;
   bool json = false;
+  bool no_autorotate = false;
+  // merge
+  std::vector<std::string> merge_inputs;
+  std::string into;
 };
 
 library::LibraryOptions OpenOptions(bool create) {
@@ -86,7 +93,9 @@ void RunAdd(const LibraryArgs& args, const GlobalFlags& flags) {
   }
   if (!args.video.empty()) {
     // What the capture library reads from the video: its rate and size, for the provenance.
-    const capture::SourceInfo info = capture::OpenFrameSource(args.video)->info();
+    capture::VideoReaderOptions video;
+    video.autorotate = !args.no_autorotate;
+    const capture::SourceInfo info = capture::OpenFrameSource(args.video, video)->info();
     o.video = library::IngestOptions::Recording{args.video, info.fps, info.width, info.height};
   }
   o.Check();
@@ -274,6 +283,25 @@ void RunRemove(const LibraryArgs& args) {
   std::printf("removed entry %lld\n", static_cast<long long>(args.id));
 }
 
+// library merge A.sqlite B.sqlite ... --into LIB.sqlite (library/merge.h).
+void RunMerge(const LibraryArgs& args) {
+  RequireOutputFolder(args.into, "--into");
+  std::vector<std::filesystem::path> inputs(args.merge_inputs.begin(), args.merge_inputs.end());
+  for (const auto& in : inputs) RequireNotAnInput(args.into, in, "--into", "input library");
+  const library::MergeReport r = library::MergeLibraries(inputs, args.into);
+  std::printf("merged %zu libraries into %s: %d entries added, %d already held (kept once), %d "
+              "averages added, %d already held, %zu conflicts\n",
+              inputs.size(), args.into.c_str(), r.entries_added, r.entries_duplicate,
+              r.averages_added, r.averages_duplicate, r.conflicts.size());
+  for (const auto& c : r.conflicts) {
+    std::printf("  conflict in %s: %s\n", c.input.string().c_str(), c.what.c_str());
+  }
+  if (!r.conflicts.empty()) {
+    throw Error(std::to_string(r.conflicts.size()) + " conflicts (listed above): " + args.into +
+                " kept its own values for them; everything else was merged");
+  }
+}
+
 CLI::App* Sub(CLI::App* library, const char* name, const char* help, LibraryArgs& args) {
   CLI::App* sub = library->add_subcommand(name, help);
   sub->add_option("--db", args.db, "Library file (SQLite)")->required();
@@ -285,7 +313,7 @@ CLI::App* Sub(CLI::App* library, const char* name, const char* help, LibraryArgs
 void RegisterLibrary(CLI::App& app, const GlobalFlags& flags) {
   auto args = std::make_shared<LibraryArgs>();
   CLI::App* library = app.add_subcommand("library", "The expression library: add, list, show, "
-                                                    "average, export, import, remove");
+                                                    "average, export, import, remove, merge");
   library->require_subcommand(1);
 
   CLI::App* add = Sub(library, "add", "Add one person's expression from a track or motion file", *args);
@@ -297,6 +325,9 @@ void RegisterLibrary(CLI::App& app, const GlobalFlags& flags) {
       ->capture_default_str();
   add->add_option("--video", args->video,
                   "The recorded video the points came from, when FILE does not name it");
+  add->add_flag("--no-autorotate", args->no_autorotate,
+                "The --video size as stored, not turned upright by its display rotation (use "
+                "when the track was made with --no-autorotate)");
   add->add_option("--normalize", args->normalize,
                   "Normalisation: triangle, similarity, robust-similarity, affine")
       ->capture_default_str();
@@ -327,6 +358,14 @@ void RegisterLibrary(CLI::App& app, const GlobalFlags& flags) {
   exp->add_option("--format", args->format, "json or csv")->capture_default_str();
   exp->add_option("-o,--output", args->output, "Output file (json) or folder (csv)")->required();
   exp->callback([args] { RunExport(*args); });
+
+  CLI::App* merge = library->add_subcommand(
+      "merge", "Merge libraries (e.g. a batch's shards) into one: the same recording with the "
+               "same settings is kept once, conflicts are reported and not overwritten");
+  merge->add_option("LIBRARIES", args->merge_inputs, "Libraries to merge (SQLite)")->required();
+  merge->add_option("--into", args->into, "Library to merge into (created if missing)")
+      ->required();
+  merge->callback([args] { RunMerge(*args); });
 
   CLI::App* imp = Sub(library, "import", "Add an exported library (JSON file or CSV folder)", *args);
   imp->add_option("PATH", args->input, "Exported JSON file or CSV folder")->required();

@@ -5,6 +5,7 @@
 #include <string>
 
 #include <CLI/CLI.hpp>
+#include <opencv2/core.hpp>
 
 #include "cli_util.h"
 #include "commands.h"
@@ -29,6 +30,13 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "expcap " EXPCAP_VERSION);
   expcap::cli::GlobalFlags flags;
   app.add_flag("-q,--quiet", flags.quiet, "No progress output on stderr");
+  app.add_option("--threads", flags.threads,
+                 "Threads for image processing and video decoding (0: as many as cores)")
+      ->check(CLI::Range(0, 1024));
+  // Applied before any subcommand callback runs (CLI11 runs this one first).
+  app.parse_complete_callback([&flags] {
+    if (flags.threads > 0) cv::setNumThreads(flags.threads);
+  });
   app.fallthrough();
 
   expcap::cli::RegisterProbe(app, flags);
@@ -41,6 +49,7 @@ int main(int argc, char** argv) {
   expcap::cli::RegisterPlot(app, flags);
   expcap::cli::RegisterLandmarks(app, flags);
   expcap::cli::RegisterTrack(app, flags);
+  expcap::cli::RegisterBatch(app, flags);
 
   try {
     app.parse(argc, argv);

@@ -8,7 +8,7 @@
 
 #include "cli_util.h"
 #include "commands.h"
-#include "expcap/averaging/sha256.h"
+#include "expcap/base/sha256.h"
 #include "expcap/base/error.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/normalize/motion.h"
@@ -74,7 +74,7 @@ void RunNormalize(const NormalizeArgs& args, const GlobalFlags& flags) {
     bar.Finish();
   }
   motion.source_track = args.track;
-  motion.source_track_sha256 = averaging::Sha256FileHex(args.track);
+  motion.source_track_sha256 = Sha256FileHex(args.track);
   motion.generator = "expcap " EXPCAP_VERSION " normalize";
   normalize::WriteMotionJson(motion, args.output);
 

@@ -20,6 +20,7 @@ struct ProbeArgs {
   std::string path;
   bool json = false;
   bool count = false;
+  bool no_autorotate = false;
 };
 
 // Up to 4 decimals without trailing zeros: 53.48 rather than 53.480000000000004.
@@ -33,7 +34,9 @@ std::string FormatDecimal(double value) {
 }
 
 void RunProbe(const ProbeArgs& args, const GlobalFlags& flags) {
-  auto source = capture::OpenFrameSource(args.path);
+  capture::VideoReaderOptions video;
+  video.autorotate = !args.no_autorotate;
+  auto source = capture::OpenFrameSource(args.path, video);
   const capture::SourceInfo& info = source->info();
   nlohmann::ordered_json out;
   out["path"] = info.path;
@@ -45,6 +48,8 @@ void RunProbe(const ProbeArgs& args, const GlobalFlags& flags) {
   out["codec"] = info.codec;
   out["pixel_format"] = info.pixel_format;
   out["rotation"] = info.rotation_deg;
+  // What the reader did with it: every command turns frames upright unless --no-autorotate.
+  out["autorotation"] = info.applied_rotation_deg;
   out["bit_rate"] = info.bit_rate;
 
   if (args.count) {
@@ -77,6 +82,12 @@ void RunProbe(const ProbeArgs& args, const GlobalFlags& flags) {
                                                  : value.dump();
     if (key == "duration" || key == "first_timestamp" || key == "last_timestamp") text += " s";
     if (key == "rotation") text += " deg";
+    if (key == "autorotation") {
+      text = info.applied_rotation_deg == 0 && !info.applied_mirror
+                 ? "none"
+                 : text + " deg clockwise" + (info.applied_mirror ? ", mirrored" : "") +
+                       " (width and height above are upright)";
+    }
     if (key == "bit_rate") text += " bit/s";
     if (key == "frame_count" && info.frame_count < 0) text = "unknown (container does not say)";
     if (value.is_null()) text = "unknown";
@@ -96,6 +107,8 @@ void RegisterProbe(CLI::App& app, const GlobalFlags& flags) {
   cmd->add_flag("--count", args->count,
                 "Decode every frame; also report decoded_frames, corrupt_packets and the first and "
                 "last timestamps");
+  cmd->add_flag("--no-autorotate", args->no_autorotate,
+                "Report the frames as stored, without applying the display-matrix rotation");
   cmd->callback([args, &flags] { RunProbe(*args, flags); });
 }
 

@@ -39,6 +39,7 @@ struct TrackArgs {
   std::string cost, strategy, subpixel;
   std::string model;
   bool no_scale = false, no_mask = false;
+  bool no_autorotate = false;
   tracking::TrackVideoOptions options;
 };
 
@@ -59,6 +60,7 @@ std::string SettingsJson(const TrackArgs& a) {
   nlohmann::ordered_json j;
   j["tracker"] = a.tracker;
   j["init"] = a.init;
+  j["autorotate"] = !a.no_autorotate;
   if (a.tracker == "blockmatch") {
     j["block"] = t.match.block;
     j["search"] = t.match.search;
@@ -126,7 +128,10 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
     RequireNotAnInput(a.overlay, a.output, "--overlay", "--output track");
     if (!a.csv.empty()) RequireNotAnInput(a.overlay, a.csv, "--overlay", "--csv track");
   }
-  auto source = capture::OpenFrameSource(a.video);
+  capture::VideoReaderOptions video_options;
+  video_options.autorotate = !a.no_autorotate;
+  video_options.threads = flags.threads;
+  auto source = capture::OpenFrameSource(a.video, video_options);
   const capture::SourceInfo info = source->info();
 
   tracking::FaceDetectorOptions detector_options;
@@ -184,7 +189,7 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
     for (const landmarks::FrameRecord& r : seq.frames) write_record(r);
     if (overlay) {
       // The baseline keeps no frames: read the video again for the overlay.
-      auto again = capture::OpenFrameSource(a.video);
+      auto again = capture::OpenFrameSource(a.video, video_options);
       capture::Frame frame;
       size_t k = 0;
       while (k < seq.frames.size() && again->Read(&frame)) {
@@ -297,6 +302,9 @@ void RegisterTrack(CLI::App& app, const GlobalFlags& flags) {
   cmd->add_option("--max-frames", o.max_frames, "Stop after N frames (-1: all)")
       ->capture_default_str();
   cmd->add_option("--model", args->model, "dlib 68-point shape predictor model file");
+  cmd->add_flag("--no-autorotate", args->no_autorotate,
+                "Track the frames as stored, without applying the display-matrix rotation "
+                "(points then refer to the stored, possibly sideways, frame)");
   cmd->callback([args, &flags] { RunTrack(*args, flags); });
 }
 

@@ -1,19 +1,27 @@
 # expcap_add_library(NAME SRCS ... PUBLIC_LINK ... PRIVATE_LINK ...)
 #   Library expcap_<NAME> with alias expcap::<NAME>; public headers in <folder>/include.
+#   Installed with its headers and exported as expcap::<NAME> (cmake/expcapConfig.cmake.in).
 function(expcap_add_library NAME)
   cmake_parse_arguments(ARG "" "" "SRCS;PUBLIC_LINK;PRIVATE_LINK" ${ARGN})
+  set(include_dir $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   if(ARG_SRCS)
     add_library(expcap_${NAME} STATIC ${ARG_SRCS})
-    target_include_directories(expcap_${NAME} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+    target_include_directories(expcap_${NAME} PUBLIC ${include_dir}
                                PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
     target_link_libraries(expcap_${NAME} PUBLIC ${ARG_PUBLIC_LINK} PRIVATE ${ARG_PRIVATE_LINK})
     expcap_set_warnings(expcap_${NAME})
   else()
     add_library(expcap_${NAME} INTERFACE)
-    target_include_directories(expcap_${NAME} INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+    target_include_directories(expcap_${NAME} INTERFACE ${include_dir})
     target_link_libraries(expcap_${NAME} INTERFACE ${ARG_PUBLIC_LINK})
   endif()
   add_library(expcap::${NAME} ALIAS expcap_${NAME})
+  set_target_properties(expcap_${NAME} PROPERTIES EXPORT_NAME ${NAME})
+  install(TARGETS expcap_${NAME} EXPORT expcapTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+         )
 endfunction()
 
 function(expcap_set_warnings TARGET)

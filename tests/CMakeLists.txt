@@ -16,3 +16,4 @@ foreach(dir base landmarks capture viz samples tracking normalize averaging libr
     add_subdirectory(${dir})
   endif()
 endforeach()
+add_subdirectory(install)  # the installed package (issue 11)

@@ -81,10 +81,11 @@ bool ImageFolderSource::Read(Frame* frame) {
   return true;
 }
 
-std::unique_ptr<FrameSource> OpenFrameSource(const std::filesystem::path& path) {
+std::unique_ptr<FrameSource> OpenFrameSource(const std::filesystem::path& path,
+                                             const VideoReaderOptions& video) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) return std::make_unique<ImageFolderSource>(path);
-  return VideoReader::Open(path);
+  return VideoReader::Open(path, video);
 }
 
 }  // namespace expcap::capture

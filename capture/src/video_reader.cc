@@ -41,6 +41,91 @@ double ToSeconds(int64_t value, AVRational time_base) { return value * av_q2d(ti
 
 }  // namespace
 
+// How stored frames are turned to be shown upright: the operation ffmpeg 5.1's command-line tool
+// inserts for the display matrix (fftools/ffmpeg_filter.c, configure_input_video_filter, with
+// cmdutils.c get_rotation), so our frames equal what `ffmpeg -i clip.mp4 frame.png` writes.
+enum class Orientation {
+  kNone,
+  kClockwise90,         // transpose=clock
+  kCounterClockwise90,  // transpose=cclock
+  kRotate180,           // hflip + vflip
+  kHorizontalFlip,      // hflip
+  kVerticalFlip,        // vflip
+  kTranspose,           // transpose=cclock_flip: x and y swapped
+  kAntiTranspose,       // transpose=clock_flip
+};
+
+namespace {
+
+struct OrientationChoice {
+  Orientation op = Orientation::kNone;
+  int rotation_cw_deg = 0;  // clockwise degrees of the rotation part
+  bool mirror = false;
+};
+
+// `matrix`: the 3x3 16.16/2.30 fixed-point display matrix (libavutil/display.h). Throws for an
+// angle that is not a multiple of 90 degrees (ffmpeg would rotate and crop; we refuse instead).
+OrientationChoice ChooseOrientation(const int32_t* matrix, const std::string& path) {
+  const double ccw = av_display_rotation_get(matrix);
+  if (!std::isfinite(ccw)) return {};  // degenerate matrix: nothing to apply
+  double theta = -std::round(ccw);     // clockwise degrees to display upright
+  theta -= 360 * std::floor(theta / 360 + 0.9 / 360);
+  OrientationChoice c;
+  if (std::fabs(theta - 90) < 1.0) {
+    c.rotation_cw_deg = 90;
+    c.mirror = matrix[3] > 0;
+    c.op = c.mirror ? Orientation::kTranspose : Orientation::kClockwise90;
+  } else if (std::fabs(theta - 180) < 1.0) {
+    const bool h = matrix[0] < 0, v = matrix[4] < 0;
+    c.op = h && v ? Orientation::kRotate180
+           : h    ? Orientation::kHorizontalFlip
+           : v    ? Orientation::kVerticalFlip
+                  : Orientation::kNone;
+    c.rotation_cw_deg = h && v ? 180 : (v ? 180 : 0);
+    c.mirror = h != v;
+  } else if (std::fabs(theta - 270) < 1.0) {
+    c.rotation_cw_deg = 270;
+    c.mirror = matrix[3] < 0;
+    c.op = c.mirror ? Orientation::kAntiTranspose : Orientation::kCounterClockwise90;
+  } else if (std::fabs(theta) > 1.0) {
+    char text[200];
+    std::snprintf(text, sizeof(text),
+                  "cannot read video %s: its display rotation of %.1f deg is not a multiple of "
+                  "90 deg; read it as stored with --no-autorotate",
+                  path.c_str(), ccw);
+    throw Error(text);
+  } else if (matrix[4] < 0) {
+    c.op = Orientation::kVerticalFlip;
+    c.rotation_cw_deg = 180;
+    c.mirror = true;
+  }
+  return c;
+}
+
+cv::Mat Orient(cv::Mat stored, Orientation op) {
+  cv::Mat out;
+  switch (op) {
+    case Orientation::kNone: return stored;
+    case Orientation::kClockwise90: cv::rotate(stored, out, cv::ROTATE_90_CLOCKWISE); break;
+    case Orientation::kCounterClockwise90:
+      cv::rotate(stored, out, cv::ROTATE_90_COUNTERCLOCKWISE);
+      break;
+    case Orientation::kRotate180: cv::rotate(stored, out, cv::ROTATE_180); break;
+    case Orientation::kHorizontalFlip: cv::flip(stored, out, 1); break;
+    case Orientation::kVerticalFlip: cv::flip(stored, out, 0); break;
+    case Orientation::kTranspose: cv::transpose(stored, out); break;
+    case Orientation::kAntiTranspose: {
+      cv::Mat t;
+      cv::transpose(stored, t);
+      cv::flip(t, out, -1);
+      break;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
 void VideoReaderOptions::Check() const {
   Require(threads >= 0, "video reader: threads must be >= 0, got " + std::to_string(threads));
 }
@@ -67,7 +152,7 @@ class VideoReader::Impl {
   // demuxer resyncs. Smaller gaps are what damaged packets dropped by the demuxer look like
   // (AVI-like containers then shift later timestamps): fewer frames, not an error.
   void CheckReachedTheEnd();
-  // Converts frame_ to 8-bit BGR.
+  // Converts frame_ to 8-bit BGR, turned upright when autorotating.
   cv::Mat ConvertToBgr();
   [[noreturn]] void Fail(const std::string& what) const {
     throw Error("cannot read video " + path_.string() + ": " + what);
@@ -91,6 +176,7 @@ class VideoReader::Impl {
   bool duration_from_stream_ = false;  // info.duration_s is the video stream's own duration
   bool end_checked_ = false;
   std::optional<Frame> pending_;  // frame found by SeekTo, returned by the next Read
+  Orientation orientation_ = Orientation::kNone;
 };
 
 VideoReader::Impl::Impl(const std::filesystem::path& path, const VideoReaderOptions& options)
@@ -181,6 +267,18 @@ VideoReader::Impl::Impl(const std::filesystem::path& path, const VideoReaderOpti
     const double angle = av_display_rotation_get(reinterpret_cast<const int32_t*>(matrix));
     // +0.0 turns a -0 into 0 so "rotation: -0" is never reported.
     if (std::isfinite(angle)) info.rotation_deg = angle + 0.0;
+    if (options.autorotate) {
+      const OrientationChoice c =
+          ChooseOrientation(reinterpret_cast<const int32_t*>(matrix), path.string());
+      orientation_ = c.op;
+      info.applied_rotation_deg = c.rotation_cw_deg;
+      info.applied_mirror = c.mirror;
+      // A quarter turn (or a transpose) swaps the delivered frame's sides.
+      if (c.op == Orientation::kClockwise90 || c.op == Orientation::kCounterClockwise90 ||
+          c.op == Orientation::kTranspose || c.op == Orientation::kAntiTranspose) {
+        std::swap(info.width, info.height);
+      }
+    }
   }
   info.bit_rate = par->bit_rate > 0 ? par->bit_rate : format_->bit_rate;
 }
@@ -292,7 +390,7 @@ cv::Mat VideoReader::Impl::ConvertToBgr() {
   uint8_t* dst[1] = {bgr.data};
   const int dst_stride[1] = {static_cast<int>(bgr.step[0])};
   sws_scale(sws_.get(), frame_->data, frame_->linesize, 0, h, dst, dst_stride);
-  return bgr;
+  return Orient(std::move(bgr), orientation_);
 }
 
 bool VideoReader::Impl::Read(Frame* frame) {

@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "expcap/averaging/sha256.h"
+#include "expcap/base/sha256.h"
 #include "expcap/base/error.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/normalize/segments.h"
@@ -101,7 +101,7 @@ Entry EntryFromMotion(const normalize::Motion& motion, const normalize::Segment&
   p.video_sha256 = motion.source.source_sha256;
   std::error_code ec;
   if (p.video_sha256.empty() && !p.video.empty() && std::filesystem::is_regular_file(p.video, ec)) {
-    p.video_sha256 = averaging::Sha256FileHex(p.video);
+    p.video_sha256 = Sha256FileHex(p.video);
   }
   p.video_fps = motion.source.fps;
   p.video_width = motion.source.width;
@@ -132,7 +132,7 @@ Entry EntryFromFile(const std::filesystem::path& path, const IngestOptions& opti
   const std::string origin = path.string();
   std::error_code ec;
   Require(std::filesystem::is_regular_file(path, ec), origin + ": no such file");
-  const std::string sha = averaging::Sha256FileHex(path);
+  const std::string sha = Sha256FileHex(path);
   const std::string input = AbsolutePath(path);
   normalize::Motion motion;
   std::string kind;
@@ -157,7 +157,7 @@ Entry EntryFromFile(const std::filesystem::path& path, const IngestOptions& opti
     Require(std::filesystem::is_regular_file(options.video->path, ec),
             "--video: " + options.video->path.string() + ": no such file");
     motion.source.source = AbsolutePath(options.video->path);
-    motion.source.source_sha256 = averaging::Sha256FileHex(options.video->path);
+    motion.source.source_sha256 = Sha256FileHex(options.video->path);
     motion.source.fps = options.video->fps;
     motion.source.width = options.video->width;
     motion.source.height = options.video->height;

@@ -11,3 +11,5 @@ expcap_add_test(capture probe_cli SRCS probe_cli_test.cc
 add_dependencies(capture_probe_cli expcap)
 expcap_add_test(capture skin_segmentation SRCS skin_segmentation_test.cc
   LINK expcap::capture)
+expcap_add_test(capture autorotate SRCS autorotate_test.cc
+  LINK expcap::capture nlohmann_json::nlohmann_json)

@@ -19,3 +19,7 @@ expcap_add_test(cli qa SRCS qa_cli_test.cc
   LINK expcap::landmarks expcap::library expcap::samples expcap_opencv)
 add_dependencies(cli_qa expcap)
 target_compile_definitions(cli_qa PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")
+expcap_add_test(cli autorotate SRCS autorotate_cli_test.cc
+  LINK expcap::capture expcap::landmarks expcap::samples expcap_opencv nlohmann_json::nlohmann_json)
+add_dependencies(cli_autorotate expcap)
+target_compile_definitions(cli_autorotate PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")

@@ -8,7 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "expcap/averaging/retarget.h"
-#include "expcap/averaging/sha256.h"
+#include "expcap/base/sha256.h"
 #include "expcap/base/error.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/normalize/motion.h"
@@ -95,7 +95,7 @@ TEST(Ingest, TwoFramesAreEnoughAndRangesAndNeutralsAreHonoured) {
   with_video.video = IngestOptions::Recording{dir / "clip.mp4", 30.0, 640, 360};
   const Entry e = EntryFromFile(dir / "two.csv", with_video);
   EXPECT_EQ(e.provenance.video, (dir / "clip.mp4").string());
-  EXPECT_EQ(e.provenance.video_sha256, averaging::Sha256Hex("stand-in bytes of a video"));
+  EXPECT_EQ(e.provenance.video_sha256, Sha256Hex("stand-in bytes of a video"));
   EXPECT_EQ(e.provenance.video_fps, 30.0);
   EXPECT_EQ(e.provenance.video_width, 640);
   with_video.video->path = dir / "absent.mp4";

@@ -16,13 +16,19 @@ struct Frame {
 
 struct SourceInfo {
   std::string path;
-  int width = 0, height = 0;   // pixels, as decoded (before any rotation metadata is applied)
+  int width = 0, height = 0;   // pixels of the frames Read() delivers (after autorotation)
   double fps = 0.0;            // average frame rate; 0 if unknown
   double duration_s = 0.0;     // 0 if unknown
   int64_t frame_count = -1;    // from the container; -1 if it does not say
   std::string codec;           // e.g. "h264"; "image" for image folders
   std::string pixel_format;    // e.g. "yuv420p"
-  double rotation_deg = 0.0;   // display-matrix rotation metadata (counter-clockwise degrees)
+  double rotation_deg = 0.0;   // display-matrix rotation metadata as stored (counter-clockwise
+                               // degrees, as ffprobe reports it), whether applied or not
+  // Clockwise degrees (0, 90, 180, 270) the reader turned the stored frames by to deliver them
+  // upright; 0 without rotation metadata or with autorotation off. The stored (coded) size is
+  // height x width when this is 90 or 270.
+  int applied_rotation_deg = 0;
+  bool applied_mirror = false;  // the display matrix also mirrors (rare; applied as ffmpeg does)
   int64_t bit_rate = 0;        // bits per second, 0 if unknown
 };
 

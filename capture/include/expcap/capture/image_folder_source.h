@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "expcap/capture/frame_source.h"
+#include "expcap/capture/video_reader.h"
 
 namespace expcap::capture {
 
@@ -30,7 +31,9 @@ class ImageFolderSource : public FrameSource {
 };
 
 // Opens a video file (VideoReader) or, for a directory, an image folder (ImageFolderSource, 25 fps)
-// behind the FrameSource interface. Throws expcap::Error naming the path.
-std::unique_ptr<FrameSource> OpenFrameSource(const std::filesystem::path& path);
+// behind the FrameSource interface. Throws expcap::Error naming the path. `video` applies to a
+// video file only (autorotation, decoder threads).
+std::unique_ptr<FrameSource> OpenFrameSource(const std::filesystem::path& path,
+                                             const VideoReaderOptions& video = {});
 
 }  // namespace expcap::capture

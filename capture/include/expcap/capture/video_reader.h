@@ -11,6 +11,11 @@ namespace expcap::capture {
 
 struct VideoReaderOptions {
   int threads = 0;  // decoder threads (frame threading); 0 = as many as cores
+  // Apply the stream's display-matrix rotation (phone recordings are stored sideways with one) as
+  // ffmpeg and players do, so frames, and every point measured on them, are upright. Multiples
+  // of 90 degrees (with the matrix's mirroring) are applied exactly; another angle is refused
+  // (an Error suggesting --no-autorotate). false: frames as stored.
+  bool autorotate = true;
   void Check() const;
 };
 

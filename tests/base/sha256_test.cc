@@ -1,5 +1,5 @@
-// SHA-256 against the FIPS 180-4 example vectors and across the block boundaries.
-#include "expcap/averaging/sha256.h"
+// SHA-256 (OpenSSL EVP) against the FIPS 180-4 / NIST example vectors and across block boundaries.
+#include "expcap/base/sha256.h"
 
 #include <fstream>
 
@@ -8,7 +8,7 @@
 #include "expcap/base/error.h"
 #include "test_support.h"
 
-namespace expcap::averaging {
+namespace expcap {
 namespace {
 
 TEST(Sha256, KnownVectors) {
@@ -31,7 +31,20 @@ TEST(Sha256, FileEqualsBytesAcrossBlockSizes) {
   }
   EXPECT_NE(Sha256Hex("abd"), Sha256Hex("abc"));
   EXPECT_THROW(Sha256FileHex(dir / "missing"), Error);
+  EXPECT_THROW(Sha256FileHex(dir.path()), Error);  // a folder is not a file's bytes
+}
+
+// coreutils' sha256sum, an implementation independent of OpenSSL, agrees on a file.
+TEST(Sha256, AgreesWithSha256sum) {
+  expcap::testing::TempDir dir;
+  std::string bytes(300000, '\0');
+  for (size_t i = 0; i < bytes.size(); ++i) bytes[i] = static_cast<char>((i * i + 3 * i) & 0xff);
+  const auto path = dir / "blob.bin";
+  std::ofstream(path, std::ios::binary) << bytes;
+  const auto r = expcap::testing::RunCommand("sha256sum '" + path.string() + "'");
+  if (r.exit_code != 0) GTEST_SKIP() << "sha256sum not available";
+  EXPECT_EQ(r.out.substr(0, 64), Sha256FileHex(path));
 }
 
 }  // namespace
-}  // namespace expcap::averaging
+}  // namespace expcap
