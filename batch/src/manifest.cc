@@ -115,7 +115,11 @@ std::string ManifestItem::OutputStem() const {
 std::vector<ManifestItem> ReadManifest(const std::filesystem::path& path) {
   std::ifstream in(path);
   Require(static_cast<bool>(in), "cannot read manifest " + path.string());
-  const std::filesystem::path base = path.has_parent_path() ? path.parent_path() : ".";
+  const std::filesystem::path base = path.parent_path();  // "" for a manifest in the current folder
+  const auto resolve = [&](const std::string& p) {
+    return std::filesystem::path(p).is_absolute() || base.empty() ? std::filesystem::path(p)
+                                                                  : base / p;
+  };
   std::string line;
   int line_number = 0;
   std::map<std::string, size_t> column;  // name -> field index
@@ -160,15 +164,13 @@ std::vector<ManifestItem> ReadManifest(const std::filesystem::path& path) {
     item.line = line_number;
     const std::string video = get("video");
     Require(!video.empty(), where + ": video is empty");
-    item.video = std::filesystem::path(video).is_absolute() ? std::filesystem::path(video)
-                                                             : base / video;
+    item.video = resolve(video);
     item.person = get("person");
     item.expression = get("expression");
     RequireName(item.person, "person", where);
     RequireName(item.expression, "expression", where);
     if (const std::string init = get("init"); !init.empty() && init != "auto") {
-      item.init = std::filesystem::path(init).is_absolute() ? std::filesystem::path(init)
-                                                            : base / init;
+      item.init = resolve(init);
     }
     if (const std::string neutral = get("neutral"); !neutral.empty()) {
       CheckNeutral(neutral, where);

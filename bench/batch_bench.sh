@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# Wall time of `expcap batch` over the real clips at --jobs 2 against the sum of the same clips'
+# single runs (the same four commands typed one after the other: track --init auto, normalize,
+# segment, library add, at their default threads), measured in the same run (issue 11; goal: the
+# batch takes at most 0.6 of the sum). Also --jobs 1, to separate the parallel gain from the
+# per-item cost. Nothing is committed: everything goes to a temp dir.
+#   bench/batch_bench.sh [BUILD_DIR] [VIDEO_DIR]
+# VIDEO_DIR defaults to ../shared/data/videos (the 7 clips of shared/data/README.md).
+set -euo pipefail
+here="$(cd "$(dirname "$0")/.." && pwd)"
+build="${1:-$here/build}"
+videos="${2:-$here/../shared/data/videos}"
+expcap="$build/cli/expcap"
+[[ -x "$expcap" ]] || { echo "batch_bench.sh: $expcap not built" >&2; exit 1; }
+[[ -d "$videos" ]] || { echo "batch_bench.sh: $videos absent; skipped" >&2; exit 0; }
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+
+now() { date +%s.%N; }
+# "onset:offset" source frames of the segment with the largest peak in `expcap segment --json`.
+strongest_segment() {
+  awk -F': ' '/"onset_frame"/ {on=$2+0} /"offset_frame"/ {off=$2+0}
+              /"peak_magnitude"/ {p=$2+0; if (p > best) {best=p; seg=on ":" off}}
+              END {print seg}' "$1"
+}
+echo "video,person,expression" > "$work/manifest.csv"
+clips=("$videos"/*.mp4)
+for v in "${clips[@]}"; do
+  echo "$v,$(basename "$v" .mp4),take" >> "$work/manifest.csv"
+done
+echo "batch bench: ${#clips[@]} clips from $videos, $(nproc) cores"
+
+# The single runs, one clip after the other.
+sum=0
+mkdir -p "$work/single"
+for v in "${clips[@]}"; do
+  name=$(basename "$v" .mp4)
+  s=$(now)
+  status=ok
+  {
+    "$expcap" -q track "$v" --init auto -o "$work/single/$name.json" --csv "$work/single/$name.csv" &&
+    "$expcap" -q normalize "$work/single/$name.json" -o "$work/single/$name.motion.json" --interpolate &&
+    "$expcap" -q segment "$work/single/$name.motion.json" --json --plot "$work/single/$name.png" \
+      > "$work/single/$name.segments.json" &&
+    seg=$(strongest_segment "$work/single/$name.segments.json") && [[ -n "$seg" ]] &&
+    "$expcap" -q library add --db "$work/single.sqlite" --expression take --person "$name" \
+      "$work/single/$name.motion.json" --frames "$seg"
+  } > /dev/null 2>&1 || status=failed
+  e=$(now)
+  t=$(echo "$e - $s" | bc -l)
+  sum=$(echo "$sum + $t" | bc -l)
+  printf "  single %-14s %7.2f s  %s\n" "$name" "$t" "$status"
+done
+printf "  sum of single runs      %7.2f s\n" "$sum"
+
+for jobs in 2 1; do
+  s=$(now)
+  "$expcap" -q batch "$work/manifest.csv" --db "$work/batch$jobs.sqlite" -o "$work/out$jobs" \
+    --jobs "$jobs" > "$work/batch$jobs.txt" 2>&1 || true
+  e=$(now)
+  t=$(echo "$e - $s" | bc -l)
+  printf "  batch --jobs %d          %7.2f s  (%s)  ratio to the sum %.2f\n" "$jobs" "$t" \
+    "$(head -1 "$work/batch$jobs.txt" | sed 's/; summary.*//')" "$(echo "$t / $sum" | bc -l)"
+done
