@@ -47,8 +47,8 @@ for v in "${clips[@]}"; do
       "$work/single/$name.motion.json" --frames "$seg"
   } > /dev/null 2>&1 || status=failed
   e=$(now)
-  t=$(echo "$e - $s" | bc -l)
-  sum=$(echo "$sum + $t" | bc -l)
+  t=$(awk -v a="$s" -v b="$e" 'BEGIN {print b - a}')
+  sum=$(awk -v a="$sum" -v b="$t" 'BEGIN {print a + b}')
   printf "  single %-14s %7.2f s  %s\n" "$name" "$t" "$status"
 done
 printf "  sum of single runs      %7.2f s\n" "$sum"
@@ -58,7 +58,7 @@ for jobs in 2 1; do
   "$expcap" -q batch "$work/manifest.csv" --db "$work/batch$jobs.sqlite" -o "$work/out$jobs" \
     --jobs "$jobs" > "$work/batch$jobs.txt" 2>&1 || true
   e=$(now)
-  t=$(echo "$e - $s" | bc -l)
+  t=$(awk -v a="$s" -v b="$e" 'BEGIN {print b - a}')
   printf "  batch --jobs %d          %7.2f s  (%s)  ratio to the sum %.2f\n" "$jobs" "$t" \
-    "$(head -1 "$work/batch$jobs.txt" | sed 's/; summary.*//')" "$(echo "$t / $sum" | bc -l)"
+    "$(head -1 "$work/batch$jobs.txt" | sed 's/; summary.*//')" "$(awk -v a="$t" -v b="$sum" 'BEGIN {print a / b}')"
 done
