@@ -44,8 +44,11 @@ void ExpectAgreesWithFfprobe(const std::filesystem::path& video) {
   const auto ours = ProbeJson(video, /*count=*/true);
   const auto theirs = Ffprobe(video, /*count_frames=*/false);
   const auto& stream = theirs.at("streams").at(0);
-  EXPECT_EQ(ours.at("width").get<int>(), stream.at("width").get<int>());
-  EXPECT_EQ(ours.at("height").get<int>(), stream.at("height").get<int>());
+  // ffprobe gives the stored size; ours is the upright one after a quarter-turn autorotation.
+  const int turned = ours.at("autorotation").get<int>();
+  const bool swap = turned == 90 || turned == 270;
+  EXPECT_EQ(ours.at(swap ? "height" : "width").get<int>(), stream.at("width").get<int>());
+  EXPECT_EQ(ours.at(swap ? "width" : "height").get<int>(), stream.at("height").get<int>());
   EXPECT_EQ(ours.at("codec").get<std::string>(), stream.at("codec_name").get<std::string>());
   EXPECT_EQ(ours.at("pixel_format").get<std::string>(), stream.at("pix_fmt").get<std::string>());
   const double fps = ParseRational(stream.at("avg_frame_rate").get<std::string>());
