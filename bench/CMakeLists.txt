@@ -21,3 +21,9 @@ expcap_set_warnings(track_bench)
 add_executable(face_drawing_bench face_drawing_bench.cc)
 target_link_libraries(face_drawing_bench PRIVATE expcap::viz expcap::samples benchmark::benchmark)
 expcap_set_warnings(face_drawing_bench)
+
+# Merge constraints over real annotated faces at 1x/2x/3x classic exaggeration (issue 8).
+add_executable(constraints_eval constraints_eval.cc)
+target_link_libraries(constraints_eval PRIVATE expcap::caricature expcap::landmarks expcap::viz
+  expcap_opencv)
+expcap_set_warnings(constraints_eval)

@@ -1,0 +1,2 @@
+expcap_add_test(caricature constraints SRCS constraints_test.cc
+  LINK expcap::caricature expcap::landmarks nlohmann_json::nlohmann_json)
