@@ -16,8 +16,10 @@ endif()
 set(EXPCAP_CONFIG_PKGCONFIG "")
 foreach(dep "FFMPEG=libavformat libavcodec libswscale libavutil" "CAIRO=cairo>=1.16"
             "ESPEAK=espeak-ng" "MECAB=mecab")
-  string(REGEX REPLACE "=.*" "" name "${dep}")
-  string(REGEX REPLACE "^[^=]*=" "" modules "${dep}")
+  string(FIND "${dep}" "=" eq)
+  string(SUBSTRING "${dep}" 0 ${eq} name)
+  math(EXPR eq "${eq} + 1")
+  string(SUBSTRING "${dep}" ${eq} -1 modules)
   if(TARGET PkgConfig::${name})
     string(APPEND EXPCAP_CONFIG_PKGCONFIG
            "pkg_check_modules(${name} REQUIRED QUIET IMPORTED_TARGET ${modules})\n")
