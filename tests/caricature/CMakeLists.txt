@@ -1,2 +1,4 @@
 expcap_add_test(caricature constraints SRCS constraints_test.cc
   LINK expcap::caricature expcap::landmarks nlohmann_json::nlohmann_json)
+expcap_add_test(caricature hair SRCS hair_test.cc
+  LINK expcap::caricature expcap::samples expcap::viz)

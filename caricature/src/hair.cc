@@ -1,0 +1,353 @@
+#include "expcap/caricature/hair.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <Eigen/LU>
+#include <opencv2/imgproc.hpp>
+
+#include "expcap/base/error.h"
+#include "expcap/landmarks/scheme.h"
+#include "thin_plate_spline.h"
+
+namespace expcap::caricature {
+namespace {
+
+using landmarks::Affine2d;
+using landmarks::Part;
+using landmarks::Shape;
+using Vec = Eigen::Vector2d;
+
+// Jaw and brow points: the contour the hair hangs from (paper 3.3: the hair follows the face
+// contour onto the caricature).
+std::vector<int> ControlIndices() {
+  std::vector<int> idx;
+  for (Part p : {Part::kJaw, Part::kBrowLeft, Part::kBrowRight}) {
+    for (int i : landmarks::PartPoints(p)) idx.push_back(i);
+  }
+  return idx;
+}
+
+void RequireFinite(const Shape& s, const std::vector<int>& idx, const std::string& what) {
+  for (int i : idx) {
+    Require(s[i].allFinite(), what + ": point " + std::to_string(i) + " is not finite");
+  }
+}
+
+cv::Mat Disc(double radius_px) {
+  const int r = std::max(1, static_cast<int>(std::lround(radius_px)));
+  return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1));
+}
+
+std::vector<cv::Point> ToPixels(const std::vector<Vec>& pts) {
+  std::vector<cv::Point> out;
+  out.reserve(pts.size());
+  for (const Vec& p : pts) out.emplace_back(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y())));
+  return out;
+}
+
+}  // namespace
+
+void HairOptions::Check() const {
+  auto positive = [](double v, const char* name, double hi) {
+    Require(std::isfinite(v) && v > 0 && v <= hi,
+            std::string("hair options: ") + name + " must be in (0, " + std::to_string(hi) + "]");
+  };
+  positive(work_iod_px, "work_iod_px", 1000);
+  Require(work_iod_px >= 16, "hair options: work_iod_px must be at least 16");
+  Require(std::isfinite(head_centre_y) && std::abs(head_centre_y) <= 3,
+          "hair options: head_centre_y must be within +-3 IOD");
+  Require(std::isfinite(side_margin) && side_margin >= 0 && side_margin <= 4,
+          "hair options: side_margin must be in [0, 4] IOD");
+  positive(head_half_height, "head_half_height", 6);
+  Require(std::isfinite(brow_clearance) && brow_clearance >= 0 && brow_clearance <= 1,
+          "hair options: brow_clearance must be in [0, 1] IOD");
+  Require(std::isfinite(dark_fraction) && dark_fraction > 0 && dark_fraction <= 1.5,
+          "hair options: dark_fraction must be in (0, 1.5]");
+  Require(std::isfinite(open_radius) && open_radius >= 0 && open_radius <= 0.5,
+          "hair options: open_radius must be in [0, 0.5] IOD");
+  Require(std::isfinite(close_radius) && close_radius >= 0 && close_radius <= 0.5,
+          "hair options: close_radius must be in [0, 0.5] IOD");
+  Require(std::isfinite(rim_below_eyes) && std::abs(rim_below_eyes) <= 3,
+          "hair options: rim_below_eyes must be within +-3 IOD");
+  positive(rim_width, "rim_width", 2);
+  Require(std::isfinite(min_area) && min_area >= 0 && min_area <= 10,
+          "hair options: min_area must be in [0, 10] IOD^2");
+  Require(std::isfinite(skin_luma_tolerance) && skin_luma_tolerance > 0 && skin_luma_tolerance <= 1,
+          "hair options: skin_luma_tolerance must be in (0, 1]");
+  Require(colour_iterations >= 1 && colour_iterations <= 20, "hair options: colour_iterations must be 1..20");
+  skin.Check();
+}
+
+void HairWarpOptions::Check() const {
+  Require(std::isfinite(regularization) && regularization >= 0 && regularization <= 100,
+          "hair warp: regularization must be in [0, 100]");
+  Require(grid_step >= 1 && grid_step <= 64, "hair warp: grid_step must be 1..64 pixels");
+}
+
+HairLayer ExtractHair(const cv::Mat& image_bgr, const Shape& face, const HairOptions& o) {
+  o.Check();
+  Require(!image_bgr.empty() && image_bgr.type() == CV_8UC3,
+          "hair extraction: expected a non-empty 8-bit BGR image");
+  std::vector<int> needed = ControlIndices();
+  needed.push_back(landmarks::kOuterEyeCornerLeft);
+  needed.push_back(landmarks::kOuterEyeCornerRight);
+  RequireFinite(face, needed, "hair extraction");
+  const Vec eye_l = face[landmarks::kOuterEyeCornerLeft], eye_r = face[landmarks::kOuterEyeCornerRight];
+  const double iod = (eye_r - eye_l).norm();
+  Require(iod >= 8, "hair extraction: the face is too small (IOD " + std::to_string(iod) +
+                        " px, at least 8 needed)");
+
+  // Face frame: origin between the outer eye corners, x towards the image-right eye, y down the
+  // face, unit IOD. Work raster = that frame scaled by work_iod_px and shifted so the head region
+  // fits.
+  const Vec ex = (eye_r - eye_l) / iod, ey(-ex.y(), ex.x());
+  const Vec origin = (eye_l + eye_r) / 2;
+  auto to_face = [&](const Vec& p) { return Vec((p - origin).dot(ex) / iod, (p - origin).dot(ey) / iod); };
+  double jaw_half = 0;
+  for (int i : landmarks::PartPoints(Part::kJaw)) jaw_half = std::max(jaw_half, std::abs(to_face(face[i]).x()));
+  const double rx = jaw_half + o.side_margin, ry = o.head_half_height;
+  const double u = o.work_iod_px;
+  const double x0 = -rx - 0.1, y0 = o.head_centre_y - ry - 0.1;
+  const cv::Size work_size(static_cast<int>(std::ceil((2 * rx + 0.2) * u)),
+                           static_cast<int>(std::ceil((2 * ry + 0.2) * u)));
+  // work = u * (face - (x0, y0)); face = R^T (image - origin) / iod.
+  Affine2d work_from_image;
+  work_from_image.row(0) << u * ex.x() / iod, u * ex.y() / iod, 0;
+  work_from_image.row(1) << u * ey.x() / iod, u * ey.y() / iod, 0;
+  work_from_image.col(2) = -work_from_image.leftCols<2>() * origin - u * Vec(x0, y0);
+  auto to_work = [&](const Vec& p) { return landmarks::Apply(work_from_image, p); };
+
+  cv::Mat work;
+  cv::Mat m(2, 3, CV_64F);
+  for (int r = 0; r < 2; ++r) {
+    for (int c = 0; c < 3; ++c) m.at<double>(r, c) = work_from_image(r, c);
+  }
+  cv::warpAffine(image_bgr, work, m, work_size, cv::INTER_AREA, cv::BORDER_REPLICATE);
+  // Pixels that came from outside the photograph are never hair.
+  cv::Mat inside_photo;
+  cv::warpAffine(cv::Mat(image_bgr.size(), CV_8U, cv::Scalar(255)), inside_photo, m, work_size,
+                 cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
+
+  // Face outline: the jaw, then the brows from image-right to image-left lifted by the clearance.
+  std::vector<Vec> outline;
+  for (int i : landmarks::PartPoints(Part::kJaw)) outline.push_back(to_work(face[i]));
+  std::vector<int> brows;
+  for (Part p : {Part::kBrowRight, Part::kBrowLeft}) {
+    const auto idx = landmarks::PartPoints(p);
+    brows.insert(brows.end(), idx.begin(), idx.end());
+  }
+  std::sort(brows.begin(), brows.end(), [&](int a, int b) { return to_face(face[a]).x() > to_face(face[b]).x(); });
+  for (int i : brows) outline.push_back(to_work(face[i]) - Vec(0, o.brow_clearance * u));
+  const std::vector<cv::Point> outline_px = ToPixels(outline);
+  cv::Mat face_mask(work_size, CV_8U, cv::Scalar(0));
+  cv::fillPoly(face_mask, std::vector<std::vector<cv::Point>>{outline_px}, cv::Scalar(255));
+
+  // The person's skin colour, learned inside the face outline; the generic prior if that fails
+  // (a face too small or too dark to learn from).
+  std::vector<cv::Point2f> polygon;
+  for (const Vec& p : outline) polygon.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+  capture::SkinModel skin_model = capture::SkinModel::Generic();
+  try {
+    skin_model = capture::SkinModel::LearnFromPolygon(work, polygon, o.skin);
+  } catch (const Error&) {
+    // keep the generic prior
+  }
+  const cv::Mat skin = capture::ClassifySkin(work, skin_model);
+
+  cv::Mat ycrcb, luma;
+  cv::cvtColor(work, ycrcb, cv::COLOR_BGR2YCrCb);
+  cv::extractChannel(ycrcb, luma, 0);
+  // Median luma of the skin inside the face: the reference "hair is darker than this".
+  std::vector<uint8_t> skin_luma;
+  for (int y = 0; y < work.rows; ++y) {
+    for (int x = 0; x < work.cols; ++x) {
+      if (face_mask.at<uint8_t>(y, x) && skin.at<uint8_t>(y, x)) skin_luma.push_back(luma.at<uint8_t>(y, x));
+    }
+  }
+  double reference = 0;
+  if (!skin_luma.empty()) {
+    std::nth_element(skin_luma.begin(), skin_luma.begin() + static_cast<long>(skin_luma.size() / 2), skin_luma.end());
+    reference = skin_luma[skin_luma.size() / 2];
+  } else {
+    reference = cv::mean(luma, face_mask)[0];
+  }
+  const double dark_below = o.dark_fraction * reference;
+
+  cv::Mat region(work_size, CV_8U, cv::Scalar(0));
+  const Vec centre_work = u * (Vec(0, o.head_centre_y) - Vec(x0, y0));
+  cv::ellipse(region, cv::Point(static_cast<int>(std::lround(centre_work.x())), static_cast<int>(std::lround(centre_work.y()))),
+              cv::Size(static_cast<int>(std::lround(rx * u)), static_cast<int>(std::lround(ry * u))), 0, 0, 360,
+              cv::Scalar(255), cv::FILLED);
+  region.setTo(0, face_mask);
+  region &= inside_photo;
+
+  // Candidates: non-skin pixels of the head region (dark ones only, without the colour model).
+  cv::Mat hair(work_size, CV_8U, cv::Scalar(0));
+  for (int y = 0; y < work.rows; ++y) {
+    const uint8_t* r = region.ptr<uint8_t>(y);
+    const uint8_t* s = skin.ptr<uint8_t>(y);
+    const uint8_t* l = luma.ptr<uint8_t>(y);
+    uint8_t* h = hair.ptr<uint8_t>(y);
+    for (int x = 0; x < work.cols; ++x) {
+      // With the colour model, a skin-coloured pixel of clearly other brightness than the skin
+      // (brown or blond hair has skin's chroma) is a candidate too.
+      const bool other_luma = std::abs(l[x] - reference) > o.skin_luma_tolerance * reference;
+      h[x] = (r[x] && (o.colour_model ? (!s[x] || other_luma) : (!s[x] && l[x] < dark_below))) ? 255 : 0;
+    }
+  }
+  if (o.colour_model && cv::countNonZero(hair) > 0) {
+    // GrabCut (Rother et al. 2004): colour mixtures of hair and background with a smoothness
+    // term. Certain background: outside the head region and inside the face outline; probable
+    // hair: the candidates; probable background: the rest of the region (skin: forehead, ears).
+    cv::Mat gc(work_size, CV_8U, cv::Scalar(cv::GC_BGD));
+    gc.setTo(cv::GC_PR_BGD, region);
+    gc.setTo(cv::GC_PR_FGD, hair);
+    cv::Mat bgd_model, fgd_model;
+    cv::grabCut(work, gc, cv::Rect(), bgd_model, fgd_model, o.colour_iterations, cv::GC_INIT_WITH_MASK);
+    hair = (gc == cv::GC_FGD) | (gc == cv::GC_PR_FGD);
+  }
+  if (o.open_radius > 0) cv::morphologyEx(hair, hair, cv::MORPH_OPEN, Disc(o.open_radius * u));
+  if (o.close_radius > 0) cv::morphologyEx(hair, hair, cv::MORPH_CLOSE, Disc(o.close_radius * u));
+  hair &= region;
+
+  // Components touching the upper rim of the face (a band around the outline above
+  // rim_below_eyes) and large enough.
+  cv::Mat rim;
+  cv::dilate(face_mask, rim, Disc(o.rim_width * u));
+  rim.setTo(0, face_mask);
+  const int rim_bottom = std::clamp(static_cast<int>(std::lround(u * (o.rim_below_eyes - y0))), 0, work.rows);
+  if (rim_bottom < work.rows) rim.rowRange(rim_bottom, work.rows).setTo(0);
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(hair, labels, stats, centroids, 8, CV_32S);
+  std::vector<uint8_t> keep(static_cast<size_t>(n), 0);
+  for (int y = 0; y < work.rows; ++y) {
+    const int* lab = labels.ptr<int>(y);
+    const uint8_t* rr = rim.ptr<uint8_t>(y);
+    for (int x = 0; x < work.cols; ++x) {
+      if (lab[x] > 0 && rr[x]) keep[static_cast<size_t>(lab[x])] = 1;
+    }
+  }
+  const double min_px = o.min_area * u * u;
+  for (int k = 1; k < n; ++k) {
+    if (stats.at<int>(k, cv::CC_STAT_AREA) < min_px) keep[static_cast<size_t>(k)] = 0;
+  }
+  cv::Mat out(work_size, CV_8U, cv::Scalar(0));
+  for (int y = 0; y < work.rows; ++y) {
+    const int* lab = labels.ptr<int>(y);
+    uint8_t* q = out.ptr<uint8_t>(y);
+    for (int x = 0; x < work.cols; ++x) q[x] = keep[static_cast<size_t>(lab[x])] ? 255 : 0;
+  }
+  // Holes inside the hair smaller than the clean-up scale are closed; a smooth outline for drawing.
+  cv::GaussianBlur(out, out, cv::Size(0, 0), std::max(0.5, 0.012 * u));
+  cv::threshold(out, out, 127, 255, cv::THRESH_BINARY);
+  out &= region;
+
+  HairLayer layer;
+  layer.mask = out;
+  layer.shape_from_mask = landmarks::Inverse(work_from_image);
+  return layer;
+}
+
+HairLayer WarpHair(const HairLayer& hair, const Shape& from_face, const Shape& to_face,
+                   const HairWarpOptions& o) {
+  o.Check();
+  hair.Check();
+  const std::vector<int> idx = ControlIndices();
+  RequireFinite(from_face, idx, "hair warp (input face)");
+  RequireFinite(to_face, idx, "hair warp (caricature)");
+  std::vector<Vec> from, to;
+  for (int i : idx) {
+    from.push_back(from_face[i]);
+    to.push_back(to_face[i]);
+  }
+  const internal::ThinPlateSpline forward(from, to, o.regularization);
+  const internal::ThinPlateSpline backward(to, from, o.regularization);
+
+  // Output resolution: the source's mask pixels per face size, carried over by the size ratio of
+  // the two control point sets.
+  auto rms_radius = [](const std::vector<Vec>& pts) {
+    Vec mean = Vec::Zero();
+    for (const Vec& p : pts) mean += p;
+    mean /= static_cast<double>(pts.size());
+    double s = 0;
+    for (const Vec& p : pts) s += (p - mean).squaredNorm();
+    return std::sqrt(s / static_cast<double>(pts.size()));
+  };
+  const double src_px = std::sqrt(std::abs(hair.shape_from_mask.leftCols<2>().determinant()));
+  const double dst_px = src_px * rms_radius(to) / rms_radius(from);  // to-frame units per pixel
+  Require(std::isfinite(dst_px) && dst_px > 0, "hair warp: degenerate face size");
+
+  // Where the hair lands: its outline mapped forward, padded.
+  cv::Mat binary = hair.mask > 127;
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(binary.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+  HairLayer out;
+  if (contours.empty()) {
+    out.mask = cv::Mat(1, 1, CV_8U, cv::Scalar(0));
+    out.shape_from_mask << dst_px, 0, to_face[idx[0]].x(), 0, dst_px, to_face[idx[0]].y();
+    return out;
+  }
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const auto& c : contours) {
+    for (const cv::Point& p : c) {
+      const Vec q = forward(landmarks::Apply(hair.shape_from_mask, Vec(p.x, p.y)));
+      x0 = std::min(x0, q.x());
+      y0 = std::min(y0, q.y());
+      x1 = std::max(x1, q.x());
+      y1 = std::max(y1, q.y());
+    }
+  }
+  const double pad = 0.1 * std::max(x1 - x0, y1 - y0) + 4 * dst_px;
+  x0 -= pad;
+  y0 -= pad;
+  x1 += pad;
+  y1 += pad;
+  const int w = static_cast<int>(std::ceil((x1 - x0) / dst_px)) + 1;
+  const int h = static_cast<int>(std::ceil((y1 - y0) / dst_px)) + 1;
+  Require(w > 0 && h > 0 && static_cast<double>(w) * h < 64e6, "hair warp: the warped hair is implausibly large");
+  out.shape_from_mask << dst_px, 0, x0, 0, dst_px, y0;
+  const Affine2d mask_from_source_shape = landmarks::Inverse(hair.shape_from_mask);
+
+  // Backward map on a coarse grid (exact at grid nodes), bilinear in between.
+  const int step = o.grid_step;
+  const int gw = (w + step - 1) / step + 1, gh = (h + step - 1) / step + 1;
+  cv::Mat gx(gh, gw, CV_32F), gy(gh, gw, CV_32F);
+  for (int j = 0; j < gh; ++j) {
+    for (int i = 0; i < gw; ++i) {
+      const Vec dst(x0 + i * step * dst_px, y0 + j * step * dst_px);
+      const Vec src = landmarks::Apply(mask_from_source_shape, backward(dst));
+      gx.at<float>(j, i) = static_cast<float>(src.x());
+      gy.at<float>(j, i) = static_cast<float>(src.y());
+    }
+  }
+  // Grid node (i, j) sits at output pixel (i * step, j * step): resizing with aligned corners.
+  cv::Mat map_x(h, w, CV_32F), map_y(h, w, CV_32F);
+  for (int y = 0; y < h; ++y) {
+    const double fy = static_cast<double>(y) / step;
+    const int j = std::min(static_cast<int>(fy), gh - 2);
+    const float ty = static_cast<float>(fy - j);
+    float* mx = map_x.ptr<float>(y);
+    float* my = map_y.ptr<float>(y);
+    for (int x = 0; x < w; ++x) {
+      const double fx = static_cast<double>(x) / step;
+      const int i = std::min(static_cast<int>(fx), gw - 2);
+      const float tx = static_cast<float>(fx - i);
+      auto lerp = [&](const cv::Mat& g) {
+        const float a = g.at<float>(j, i) * (1 - tx) + g.at<float>(j, i + 1) * tx;
+        const float b = g.at<float>(j + 1, i) * (1 - tx) + g.at<float>(j + 1, i + 1) * tx;
+        return a * (1 - ty) + b * ty;
+      };
+      mx[x] = lerp(gx);
+      my[x] = lerp(gy);
+    }
+  }
+  cv::Mat warped;
+  cv::remap(hair.mask, warped, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::threshold(warped, out.mask, 127, 255, cv::THRESH_BINARY);
+  return out;
+}
+
+}  // namespace expcap::caricature
