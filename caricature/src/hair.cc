@@ -184,7 +184,8 @@ HairLayer ExtractHair(const cv::Mat& image_bgr, const Shape& face, const HairOpt
   region.setTo(0, face_mask);
   region &= inside_photo;
 
-  // Candidates: non-skin pixels of the head region (dark ones only, without the colour model).
+  // Candidates in the head region: with the colour model, non-skin or off-skin-brightness pixels;
+  // without, the pixels darker than the skin.
   cv::Mat hair(work_size, CV_8U, cv::Scalar(0));
   for (int y = 0; y < work.rows; ++y) {
     const uint8_t* r = region.ptr<uint8_t>(y);
@@ -195,7 +196,9 @@ HairLayer ExtractHair(const cv::Mat& image_bgr, const Shape& face, const HairOpt
       // With the colour model, a skin-coloured pixel of clearly other brightness than the skin
       // (brown or blond hair has skin's chroma) is a candidate too.
       const bool other_luma = std::abs(l[x] - reference) > o.skin_luma_tolerance * reference;
-      h[x] = (r[x] && (o.colour_model ? (!s[x] || other_luma) : (!s[x] && l[x] < dark_below))) ? 255 : 0;
+      // Without it, darkness alone: brown hair shares skin's chroma, so the skin classifier would
+      // call it skin; the reference luma comes from the classified skin inside the face.
+      h[x] = (r[x] && (o.colour_model ? (!s[x] || other_luma) : l[x] < dark_below)) ? 255 : 0;
     }
   }
   if (o.colour_model && cv::countNonZero(hair) > 0) {

@@ -55,10 +55,12 @@ samples::Person DistinctBackgroundPerson(int id, uint64_t seed) {
   return p;
 }
 
-// Ten generated people (black, brown, blond, grey hair; light to dark skin). Hair of skin's own
-// colour and brightness is not separable by colour (person 6 here: hair luma 82 on skin 117 with
-// the skin's chroma): the test asks for most, not all, and a high median.
-TEST(ExtractHair, MatchesTheGeneratedHairRegion) {
+// Ten generated people (black, brown, blond, grey hair; light to dark skin), extracted with the
+// colour model. Hair of skin's own colour and brightness is not separable (person 6 here: hair
+// luma 82 on skin 117 with the skin's chroma): the test asks for most, not all, and a high median.
+TEST(ExtractHair, ColourModelMatchesTheGeneratedHairRegion) {
+  HairOptions options;
+  options.colour_model = true;
   std::vector<double> ious;
   for (int id = 0; id < 10; ++id) {
     const samples::Person person = DistinctBackgroundPerson(id, 100 + static_cast<uint64_t>(id));
@@ -73,7 +75,7 @@ TEST(ExtractHair, MatchesTheGeneratedHairRegion) {
     const cv::Mat frame = clip.RenderFrame(0, &truth);
     const cv::Mat true_hair = clip.RenderHairMask(0) > 127;
     ASSERT_GT(cv::countNonZero(true_hair), 2000) << "person " << id;
-    const HairLayer hair = ExtractHair(frame, truth);
+    const HairLayer hair = ExtractHair(frame, truth, options);
     const cv::Mat found = Rasterise(hair, landmarks::IdentityAffine(), frame.size());
     ious.push_back(IoU(found, true_hair));
     std::printf("person %d: hair IoU %.3f\n", id, ious.back());
@@ -85,6 +87,32 @@ TEST(ExtractHair, MatchesTheGeneratedHairRegion) {
   std::printf("hair IoU over 10 generated faces: median %.3f, %d above 0.7\n", median, static_cast<int>(good));
   EXPECT_GT(median, 0.85);
   EXPECT_GE(good, 8);
+}
+
+// The default rule (dark, non-skin, on the face rim) on generated people whose hair is darker than
+// their skin (luma below 0.6 of the skin's): black and dark-brown hair on light to medium skin.
+TEST(ExtractHair, DarkHairMatchesTheGeneratedHairRegion) {
+  const cv::Vec3b darks[] = {{28, 28, 32}, {35, 50, 70}, {30, 40, 55}};
+  std::vector<double> ious;
+  for (int id = 0; id < 6; ++id) {
+    samples::Person person = DistinctBackgroundPerson(id, 200 + static_cast<uint64_t>(id));
+    person.look.hair = darks[id % 3];
+    person.look.skin = {static_cast<uint8_t>(140 + 10 * id), static_cast<uint8_t>(165 + 8 * id), static_cast<uint8_t>(205 + 6 * id)};
+    samples::ClipOptions co;
+    co.expression = samples::Expression::kNeutral;
+    co.frames = 1;
+    co.width = co.height = 512;
+    co.iod_px = 110;
+    co.noise_sigma = 2;
+    const samples::ClipGenerator clip(person, co);
+    Shape truth;
+    const cv::Mat frame = clip.RenderFrame(0, &truth);
+    const cv::Mat true_hair = clip.RenderHairMask(0) > 127;
+    const HairLayer hair = ExtractHair(frame, truth);
+    ious.push_back(IoU(Rasterise(hair, landmarks::IdentityAffine(), frame.size()), true_hair));
+    std::printf("person %d (dark hair): IoU %.3f\n", id, ious.back());
+    EXPECT_GT(ious.back(), 0.8) << "person " << id;
+  }
 }
 
 TEST(ExtractHair, RefusesBadInput) {

@@ -4,12 +4,13 @@
 // Extraction: hair is the non-skin region around the head, connected to it. The image is resampled
 // into a face-aligned work raster (the outer eye corners fix position, rotation and scale), the
 // person's own skin colour is learned inside the face outline (capture's colour segmentation,
-// paper 6.1 step 1); candidates are the pixels of the head region (an ellipse around the face,
-// outside the face outline closed over the brows) that are not skin or clearly brighter or darker
-// than it; GrabCut then separates hair from the background around the head by colour
-// (`colour_model`; off: candidates must be darker than the skin by `dark_fraction`); the
-// components touching the upper rim of the face are kept, cleaned morphologically. Not separable:
-// hair of the skin's own colour and brightness, hair of the background's colour.
+// paper 6.1 step 1) and gives the skin's median brightness; hair candidates are the pixels of the
+// head region (an ellipse around the face, outside the face outline closed over the brows) darker
+// than the skin by `dark_fraction` (brown hair has skin's chroma, so darkness, not the skin
+// classifier, decides); optionally GrabCut separates hair from the background by colour instead
+// (`colour_model`). Components touching the upper rim of the face are kept, cleaned
+// morphologically. Not separable: light hair (default rule), a background as dark as the hair next
+// to the head, hair of the skin's own colour and brightness.
 //
 // Warp: a thin-plate spline (Bookstein 1989) driven by the jaw and brow points of the input face
 // and of the caricature, evaluated backwards (caricature -> input) on a coarse grid and
@@ -51,10 +52,12 @@ struct HairOptions {
   // upper part of the face contour: temples, forehead) are hair; the rim band is `rim_width` wide.
   double rim_below_eyes = 0.4;
   double rim_width = 0.25;
-  // Separate hair from background by colour as well (GrabCut: colour mixtures learned from the
-  // head region against the background around it), so hair lighter than the skin is found on a
-  // background of another colour; off: darkness alone decides.
-  bool colour_model = true;
+  // Off (default): darkness decides (paper 3.3: the dark region around the head); on real frames
+  // (lp_d0, lp_d9, cap12) this is the reliable rule, ~0.1 s. On: GrabCut separates hair from the
+  // background by colour (mixtures learned from the head region against the background around
+  // it), which also finds light hair on a background of another colour but is 10-50x slower and
+  // took walls and shadows for hair on those real frames.
+  bool colour_model = false;
   int colour_iterations = 4;
   // With the colour model, skin-coloured pixels whose luma differs from the skin's median by more
   // than this fraction are hair candidates too (brown and blond hair share skin's chroma).
