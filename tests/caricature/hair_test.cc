@@ -55,6 +55,26 @@ samples::Person DistinctBackgroundPerson(int id, uint64_t seed) {
   return p;
 }
 
+struct Portrait {
+  cv::Mat frame;      // 512 x 512, neutral, IOD 110 px, light sensor noise
+  Shape truth;        // its 59 points
+  cv::Mat true_hair;  // where the generator drew hair (binary)
+};
+
+Portrait Render(const samples::Person& person) {
+  samples::ClipOptions co;
+  co.expression = samples::Expression::kNeutral;
+  co.frames = 1;
+  co.width = co.height = 512;
+  co.iod_px = 110;
+  co.noise_sigma = 2;
+  const samples::ClipGenerator clip(person, co);
+  Portrait p;
+  p.frame = clip.RenderFrame(0, &p.truth);
+  p.true_hair = clip.RenderHairMask(0) > 127;
+  return p;
+}
+
 // Ten generated people (black, brown, blond, grey hair; light to dark skin), extracted with the
 // colour model. Hair of skin's own colour and brightness is not separable (person 6 here: hair
 // luma 82 on skin 117 with the skin's chroma): the test asks for most, not all, and a high median.
@@ -64,16 +84,10 @@ TEST(ExtractHair, ColourModelMatchesTheGeneratedHairRegion) {
   std::vector<double> ious;
   for (int id = 0; id < 10; ++id) {
     const samples::Person person = DistinctBackgroundPerson(id, 100 + static_cast<uint64_t>(id));
-    samples::ClipOptions co;
-    co.expression = samples::Expression::kNeutral;
-    co.frames = 1;
-    co.width = co.height = 512;
-    co.iod_px = 110;
-    co.noise_sigma = 2;
-    const samples::ClipGenerator clip(person, co);
-    Shape truth;
-    const cv::Mat frame = clip.RenderFrame(0, &truth);
-    const cv::Mat true_hair = clip.RenderHairMask(0) > 127;
+    const Portrait portrait = Render(person);
+    const cv::Mat& frame = portrait.frame;
+    const Shape& truth = portrait.truth;
+    const cv::Mat& true_hair = portrait.true_hair;
     ASSERT_GT(cv::countNonZero(true_hair), 2000) << "person " << id;
     const HairLayer hair = ExtractHair(frame, truth, options);
     const cv::Mat found = Rasterise(hair, landmarks::IdentityAffine(), frame.size());
@@ -98,16 +112,10 @@ TEST(ExtractHair, DarkHairMatchesTheGeneratedHairRegion) {
     samples::Person person = DistinctBackgroundPerson(id, 200 + static_cast<uint64_t>(id));
     person.look.hair = darks[id % 3];
     person.look.skin = {static_cast<uint8_t>(140 + 10 * id), static_cast<uint8_t>(165 + 8 * id), static_cast<uint8_t>(205 + 6 * id)};
-    samples::ClipOptions co;
-    co.expression = samples::Expression::kNeutral;
-    co.frames = 1;
-    co.width = co.height = 512;
-    co.iod_px = 110;
-    co.noise_sigma = 2;
-    const samples::ClipGenerator clip(person, co);
-    Shape truth;
-    const cv::Mat frame = clip.RenderFrame(0, &truth);
-    const cv::Mat true_hair = clip.RenderHairMask(0) > 127;
+    const Portrait portrait = Render(person);
+    const cv::Mat& frame = portrait.frame;
+    const Shape& truth = portrait.truth;
+    const cv::Mat& true_hair = portrait.true_hair;
     const HairLayer hair = ExtractHair(frame, truth);
     ious.push_back(IoU(Rasterise(hair, landmarks::IdentityAffine(), frame.size()), true_hair));
     std::printf("person %d (dark hair): IoU %.3f\n", id, ious.back());
