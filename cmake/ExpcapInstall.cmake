@@ -12,10 +12,9 @@ if(EXISTS "${PROJECT_SOURCE_DIR}/models")
 endif()
 
 # pkg-config imported targets the libraries link (PkgConfig::<NAME>) are re-made by the package's
-# config with the same modules; a folder adding one lists it here. No version constraints here:
-# string(REGEX REPLACE "^[^=]*=") replaces every match, so "cairo>=1.16" would lose its name.
+# config with the same modules; a folder adding one lists it here.
 set(EXPCAP_CONFIG_PKGCONFIG "")
-foreach(dep "FFMPEG=libavformat libavcodec libswscale libavutil" "CAIRO=cairo"
+foreach(dep "FFMPEG=libavformat libavcodec libswscale libavutil" "CAIRO=cairo>=1.16"
             "ESPEAK=espeak-ng" "MECAB=mecab")
   string(FIND "${dep}" "=" eq)
   string(SUBSTRING "${dep}" 0 ${eq} name)
