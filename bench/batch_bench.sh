@@ -4,7 +4,7 @@
 # segment, library add, at their default threads), measured in the same run (issue 11; goal: the
 # batch takes at most 0.6 of the sum). Also --jobs 1, to separate the parallel gain from the
 # per-item cost. Nothing is committed: everything goes to a temp dir.
-#   bench/batch_bench.sh [BUILD_DIR] [VIDEO_DIR]
+#   [BENCH_JOBS="2 1"] bench/batch_bench.sh [BUILD_DIR] [VIDEO_DIR]
 # VIDEO_DIR defaults to ../shared/data/videos (the 7 clips of shared/data/README.md).
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
@@ -53,7 +53,7 @@ for v in "${clips[@]}"; do
 done
 printf "  sum of single runs      %7.2f s\n" "$sum"
 
-for jobs in 2 1; do
+for jobs in ${BENCH_JOBS:-2 1}; do
   s=$(now)
   "$expcap" -q batch "$work/manifest.csv" --db "$work/batch$jobs.sqlite" -o "$work/out$jobs" \
     --jobs "$jobs" > "$work/batch$jobs.txt" 2>&1 || true
