@@ -27,3 +27,8 @@ add_executable(constraints_eval constraints_eval.cc)
 target_link_libraries(constraints_eval PRIVATE expcap::caricature expcap::landmarks expcap::viz
   expcap_opencv)
 expcap_set_warnings(constraints_eval)
+
+# OpenCV pyramidal LK as a whole run writing a track CSV (the LK row of bench/compare.sh).
+add_executable(lk_track lk_track.cc)
+target_link_libraries(lk_track PRIVATE expcap::tracking expcap::capture expcap::landmarks)
+expcap_set_warnings(lk_track)

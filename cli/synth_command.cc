@@ -33,6 +33,7 @@ struct SynthArgs {
   double iod = 100.0;
   int crf = 18;
   bool no_relax = false;
+  double yaw = 0, blink_every = 0, talk = 0, motion_blur = 0;
 };
 
 std::vector<samples::Expression> ParseExpressions(const std::string& list) {
@@ -73,6 +74,10 @@ void RunSynth(const SynthArgs& args, const GlobalFlags& flags) {
   base.lighting_drift = args.lighting;
   base.noise_sigma = args.noise;
   base.relax = !args.no_relax;
+  base.yaw_deg = args.yaw;
+  base.blink_every_s = args.blink_every;
+  base.talk = args.talk;
+  base.motion_blur = args.motion_blur;
   base.crf = args.crf;
   base.seed = args.seed;
   base.Check();  // before anything is written
@@ -170,6 +175,15 @@ void RegisterSynth(CLI::App& app, const GlobalFlags& flags) {
   cmd->add_option("--crf", args->crf, "H.264 constant rate factor (0 = lossless .. 51)")
       ->capture_default_str();
   cmd->add_flag("--no-relax", args->no_relax, "Hold the apex to the end instead of relaxing");
+  cmd->add_option("--yaw", args->yaw, "Out-of-plane head turn amplitude in degrees (0..30)")
+      ->capture_default_str();
+  cmd->add_option("--blink-every", args->blink_every, "Blink every N seconds (0: no blinks)")
+      ->capture_default_str();
+  cmd->add_option("--talk", args->talk, "Talking: mouth opening amplitude in IOD (0..0.5)")
+      ->capture_default_str();
+  cmd->add_option("--motion-blur", args->motion_blur,
+                  "Motion blur: exposure as a fraction of the frame interval (0..1)")
+      ->capture_default_str();
   cmd->callback([args, &flags] { RunSynth(*args, flags); });
 }
 

@@ -40,6 +40,7 @@ struct TrackArgs {
   std::string model;
   bool no_scale = false, no_mask = false;
   bool no_autorotate = false;
+  int dlib_detect_every = 0;
   tracking::TrackVideoOptions options;
 };
 
@@ -75,9 +76,9 @@ std::string SettingsJson(const TrackArgs& a) {
     j["segment_every"] = a.options.segment_every;
     j["redetect_every"] = a.options.redetect_every;
     j["refit_every"] = a.options.refit_every;
-    j["refit_tolerance"] = a.options.refit_tolerance;
-    j["refit_confident"] = a.options.refit_confident;
-    j["refit_far_tolerance"] = a.options.refit_far_tolerance;
+    j["motion_noise"] = a.options.fusion.motion_noise_iod;
+    j["fit_noise"] = a.options.fusion.fit_noise_iod;
+    j["fit_noise_jaw"] = a.options.fusion.fit_noise_jaw_iod;
   }
   return j.dump();
 }
@@ -181,6 +182,7 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
   if (a.tracker == "dlib") {
     tracking::DlibTrackOptions dlib_options;
     dlib_options.max_frames = a.options.max_frames;
+    dlib_options.redetect_every = a.dlib_detect_every;
     // The per-frame baseline returns the whole sequence (tracking/dlib_tracker.h); its records
     // are then streamed out like the block tracker's.
     const landmarks::ShapeSequence seq =
@@ -223,14 +225,16 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
     if (!flags.quiet) {
       std::fprintf(stderr,
                    "track: %lld frames, %lld tracked, %lld lost, %lld re-acquired; "
-                   "matching %.3f ms/frame, segmentation %.3f ms/frame, %lld refits moved "
-                   "%lld points\n",
+                   "matching %.3f ms/frame, segmentation %.3f ms/frame, %lld refits (%lld on a "
+                   "confidence drop; %.3f ms/frame)\n",
                    static_cast<long long>(stats.frames), static_cast<long long>(stats.tracked),
                    static_cast<long long>(stats.lost),
                    static_cast<long long>(stats.reacquisitions),
                    stats.track_ms / std::max<int64_t>(1, stats.frames),
                    stats.segment_ms / std::max<int64_t>(1, stats.frames),
-                   static_cast<long long>(stats.refits), static_cast<long long>(stats.refit_moved));
+                   static_cast<long long>(stats.refits),
+                   static_cast<long long>(stats.refits_on_drop),
+                   stats.refit_ms / std::max<int64_t>(1, stats.frames));
     }
   }
   // The overlay first: its encoder flush is the step most likely to fail.
@@ -286,20 +290,15 @@ void RegisterTrack(CLI::App& app, const GlobalFlags& flags) {
                   "While the face is lost, try the detector every N frames")
       ->capture_default_str();
   cmd->add_option("--refit-every", o.refit_every,
-                  "Re-anchor on dlib's shape predictor every N frames (0: off)")
-      ->capture_default_str();
-  cmd->add_option("--refit-tolerance", o.refit_tolerance,
-                  "Points farther than this (IOD units) from the refit move onto it; with --init "
-                  "FILE the refit is first shifted by each point's offset to the given points, "
-                  "and only the excess beyond max(this, 0.08) is corrected")
-      ->capture_default_str();
-  cmd->add_option("--refit-confident", o.refit_confident,
-                  "Points matched at least this confidently move only beyond --refit-far")
-      ->capture_default_str();
-  cmd->add_option("--refit-far", o.refit_far_tolerance,
-                  "Refit tolerance (IOD units) for confidently matched points")
+                  "Fuse dlib's shape predictor with the block matches every N frames (0: off; "
+                  "also on a drop of the match confidence)")
       ->capture_default_str();
   cmd->add_option("--max-frames", o.max_frames, "Stop after N frames (-1: all)")
+      ->capture_default_str();
+  cmd->add_option("--dlib-detect-every", args->dlib_detect_every,
+                  "--tracker dlib: run the face detector every N frames, not only when the "
+                  "predictor's chain is lost (0; 1: detector + predictor on every frame)")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   cmd->add_option("--model", args->model, "dlib 68-point shape predictor model file");
   cmd->add_flag("--no-autorotate", args->no_autorotate,

@@ -1,6 +1,6 @@
 expcap_add_library(tracking
   SRCS src/face_detector.cc src/dlib_tracker.cc
-    src/block_matcher.cc src/block_tracker.cc src/track_video.cc
+    src/block_matcher.cc src/block_tracker.cc src/track_video.cc src/point_fusion.cc
   PUBLIC_LINK expcap::landmarks expcap::capture expcap_opencv
   PRIVATE_LINK dlib::dlib)
 target_compile_definitions(expcap_tracking PRIVATE EXPCAP_DLIB_MODEL="${EXPCAP_DLIB_MODEL}")

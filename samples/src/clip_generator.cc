@@ -38,6 +38,7 @@ struct ClipGenerator::Model {
   std::vector<std::array<int, 3>> triangles;
   std::array<double, 4> head_phase{};
   std::array<double, 3> light_phase{};
+  std::array<double, 3> extra_phase{};  // yaw, blink, talk (drawn after the others)
 
   // Mesh vertices for a shape in the face frame: 59 points, inner lips, rigid points.
   std::vector<Eigen::Vector2d> Vertices(const Shape& shape_in_face) const {
@@ -315,6 +316,7 @@ ClipGenerator::ClipGenerator(const Person& person, const ClipOptions& options) {
   cv::RNG rng(internal::MixSeed(options.seed, 0x4EAD0000ULL + static_cast<uint64_t>(person.id)));
   for (double& p : model->head_phase) p = rng.uniform(0.0, 2.0 * std::numbers::pi);
   for (double& p : model->light_phase) p = rng.uniform(0.0, 2.0 * std::numbers::pi);
+  for (double& p : model->extra_phase) p = rng.uniform(0.0, 2.0 * std::numbers::pi);
   model_ = std::move(model);
 }
 
@@ -329,16 +331,80 @@ const Person& ClipGenerator::person() const { return model_->person; }
 const ClipOptions& ClipGenerator::options() const { return model_->options; }
 double ClipGenerator::TimestampOf(int k) const { return k / model_->options.fps; }
 
-Shape ClipGenerator::TruthInFace(int k) const {
-  const Model& m = *model_;
-  const double a = IntensityAt(m.person, m.options, TimestampOf(k));
-  return m.person.neutral_in_face + PersonExpressionDisplacement(m.person, m.options.expression, a);
+namespace {
+
+// Depth of each point in front of the eye corners' plane, in IOD units, for the yaw of
+// ClipOptions::yaw_deg: a mean-face relief (nose tip ~0.55 IOD forward, the jaw contour receding
+// to ~0.7 IOD behind at ear level), enough to make an out-of-plane turn move the parts unequally.
+double DepthIod(int i) {
+  if (i <= 16) {
+    const double u = (i - 8) / 8.0;  // -1 (ear level) .. 0 (chin) .. 1
+    return 0.1 - 0.8 * u * u;
+  }
+  if (i <= 26) return 0.05;                 // brows
+  if (i == 27) return 0.1;                  // nose bridge top
+  if (i == 28) return 0.35;                 // lower bridge
+  if (i == 29) return 0.55;                 // tip
+  if (i <= 34) return i == 32 ? 0.45 : (i == 30 || i == 34 ? 0.3 : 0.4);  // nose base
+  if (i == 35 || i == 44) return -0.15;     // outer eye corners
+  if (i <= 46) return i == 38 || i == 41 ? 0.0 : 0.03;  // inner corners, lids
+  if (i == 47 || i == 53) return 0.15;      // mouth corners
+  return i == 50 || i == 56 ? 0.35 : 0.28;  // lips
 }
 
-Affine2d ClipGenerator::ImageFromFace(int k) const {
+double Smooth01(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * (3.0 - 2.0 * x);
+}
+
+}  // namespace
+
+Shape ClipGenerator::TruthInFace(int k) const {
   const Model& m = *model_;
+  const ClipOptions& o = m.options;
+  const double t = TimestampOf(k);
+  const double a = IntensityAt(m.person, o, t);
+  Shape s = m.person.neutral_in_face + PersonExpressionDisplacement(m.person, o.expression, a);
+  const double iod = m.person.neutral_in_face.InterOcularDistance();
+  if (o.talk > 0) {
+    // Syllables at ~4 Hz whose depth varies slowly; the lower lip and the chin go down.
+    const double open = o.talk * iod * std::max(0.0, std::sin(2 * std::numbers::pi * 4.0 * t + m.extra_phase[2])) *
+                        (0.6 + 0.4 * std::sin(2 * std::numbers::pi * 0.7 * t + m.extra_phase[0]));
+    for (int i = 54; i <= 58; ++i) s[i].y() += open * (i == 54 || i == 58 ? 0.7 : 1.0);
+    s[landmarks::kMouthCornerLeft].y() += 0.3 * open;
+    s[landmarks::kMouthCornerRight].y() += 0.3 * open;
+    for (int i = 4; i <= 12; ++i) s[i].y() += 0.8 * open * (1.0 - std::abs(i - 8) / 5.0);
+  }
+  if (o.blink_every_s > 0) {
+    // Phase within the blink period: closing over 0.1 s, opening over 0.15 s.
+    const double period = o.blink_every_s;
+    const double tau = std::fmod(t + period * m.extra_phase[1] / (2 * std::numbers::pi), period);
+    const double c = tau < 0.1 ? Smooth01(tau / 0.1) : 1.0 - Smooth01((tau - 0.1) / 0.15);
+    // Upper lid point -> the lower lid point below it (expcap indices, point-scheme.md).
+    constexpr std::array<std::array<int, 2>, 4> kLids = {{{36, 40}, {37, 39}, {42, 46}, {43, 45}}};
+    for (const auto& [up, low] : kLids) {
+      const double gap = s[low].y() - s[up].y();
+      s[up].y() += 0.85 * c * gap;
+      s[low].y() -= 0.1 * c * gap;
+    }
+  }
+  if (o.yaw_deg > 0) {
+    const HeadMotion& h = o.head;
+    const double yaw = o.yaw_deg * std::numbers::pi / 180.0 *
+                       std::sin(2 * std::numbers::pi * t / (0.9 * h.period_s) + m.extra_phase[0]);
+    for (int i = 0; i < kNumPoints; ++i) {
+      s[i].x() = s[i].x() * std::cos(yaw) + DepthIod(i) * iod * std::sin(yaw);
+    }
+  }
+  return s;
+}
+
+namespace {
+
+// ImageFromFace at time t (seconds): smooth sinusoids with the clip's phases.
+Affine2d HeadPoseAt(const ClipGenerator::Model& m, double t) {
   const HeadMotion& h = m.options.head;
-  const double t = TimestampOf(k), w = 2.0 * std::numbers::pi / h.period_s;
+  const double w = 2.0 * std::numbers::pi / h.period_s;
   const double tx = h.translation_px * std::sin(w * t + m.head_phase[0]);
   const double ty = 0.6 * h.translation_px * std::sin(w * t / 1.3 + m.head_phase[1]);
   // Rotation in degrees; positive turns clockwise on screen (image y points down).
@@ -349,6 +415,10 @@ Affine2d ClipGenerator::ImageFromFace(int k) const {
   a << c, -s, 0.5 * m.options.width + tx, s, c, 0.4 * m.options.height + ty;
   return a;
 }
+
+}  // namespace
+
+Affine2d ClipGenerator::ImageFromFace(int k) const { return HeadPoseAt(*model_, TimestampOf(k)); }
 
 cv::Mat ClipGenerator::RenderHairMask(int k) const {
   const Model& m = *model_;
@@ -430,6 +500,32 @@ cv::Mat ClipGenerator::RenderFrame(int k, Shape* truth_in_image) const {
       const std::vector<cv::Point2d> poly = ToCvAll(ring);
       CompositeInside(m.images.cavity, image_from_tex, internal::CatmullRom(poly, 6, true), poly,
                       {}, 0, frame);
+    }
+  }
+
+  // Motion blur: a line kernel along the image motion of the eye midpoint during the exposure.
+  if (m.options.motion_blur > 0) {
+    const double t = TimestampOf(k), half = 0.5 * m.options.motion_blur / m.options.fps;
+    const Eigen::Vector2d d = HeadPoseAt(m, t + half).col(2) - HeadPoseAt(m, t - half).col(2);
+    const double len = d.norm();
+    if (len > 0.5) {
+      const int side = 2 * static_cast<int>(std::ceil(len / 2)) + 1;
+      cv::Mat kernel = cv::Mat::zeros(side, side, CV_32F);
+      const int steps = 4 * side;
+      for (int j = 0; j <= steps; ++j) {
+        const Eigen::Vector2d q = (static_cast<double>(j) / steps - 0.5) * d;
+        const double x = q.x() + side / 2, y = q.y() + side / 2;
+        const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+        const double fx = x - x0, fy = y - y0;
+        for (int dy = 0; dy <= 1; ++dy) {
+          for (int dx = 0; dx <= 1; ++dx) {
+            const int xx = std::clamp(x0 + dx, 0, side - 1), yy = std::clamp(y0 + dy, 0, side - 1);
+            kernel.at<float>(yy, xx) += static_cast<float>((dx ? fx : 1 - fx) * (dy ? fy : 1 - fy));
+          }
+        }
+      }
+      kernel /= cv::sum(kernel)[0];
+      cv::filter2D(frame, frame, -1, kernel, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
     }
   }
 

@@ -392,6 +392,14 @@ void ClipOptions::Check() const {
           "clip: lighting_drift must be in [0, 1], got " + std::to_string(lighting_drift));
   Require(std::isfinite(noise_sigma) && noise_sigma >= 0 && noise_sigma <= 64,
           "clip: noise_sigma must be in [0, 64] grey levels, got " + std::to_string(noise_sigma));
+  Require(std::isfinite(yaw_deg) && yaw_deg >= 0 && yaw_deg <= 30,
+          "clip: yaw_deg must be in [0, 30], got " + std::to_string(yaw_deg));
+  Require(std::isfinite(blink_every_s) && (blink_every_s == 0 || blink_every_s >= 0.5),
+          "clip: blink_every_s must be 0 (no blinks) or >= 0.5 s, got " + std::to_string(blink_every_s));
+  Require(std::isfinite(talk) && talk >= 0 && talk <= 0.5,
+          "clip: talk must be in [0, 0.5] IOD, got " + std::to_string(talk));
+  Require(std::isfinite(motion_blur) && motion_blur >= 0 && motion_blur <= 1,
+          "clip: motion_blur must be in [0, 1], got " + std::to_string(motion_blur));
   Require(crf >= 0 && crf <= 51, "clip: crf must be in [0, 51], got " + std::to_string(crf));
 }
 
@@ -433,6 +441,10 @@ std::string ClipSettingsJson(const Person& person, const ClipOptions& o) {
   j["lighting_drift"] = o.lighting_drift;
   j["noise_sigma"] = o.noise_sigma;
   j["relax"] = o.relax;
+  j["yaw_deg"] = o.yaw_deg;
+  j["blink_every_s"] = o.blink_every_s;
+  j["talk"] = o.talk;
+  j["motion_blur"] = o.motion_blur;
   j["crf"] = o.crf;
   return j.dump();
 }

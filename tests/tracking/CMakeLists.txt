@@ -1,5 +1,6 @@
 # tracking tests
 expcap_add_test(tracking block_core SRCS block_matcher_test.cc block_tracker_test.cc
+  point_fusion_test.cc
   LINK expcap::tracking)
 expcap_add_test(tracking face_detector SRCS face_detector_test.cc dlib_tracker_test.cc
   LINK expcap::tracking expcap::capture expcap::samples)

@@ -95,10 +95,11 @@ TEST(BlockTracker, MarksLostFrameAndReacquires) {
   EXPECT_LT(landmarks::NormalizedMeanError(step.shape_in_image, Apply(moved, first)), 0.01);
 }
 
-// Bias-corrected re-anchoring: a fit that disagrees with the given points by a constant offset
-// (another annotation convention) must not drag them, while a point that drifts away from
-// "fit + offset" beyond the tolerance is pulled back; without the correction the fit wins.
-TEST(BlockTracker, RefitKeepsGivenConventionAndCorrectsDrift) {
+// Bias-corrected fits: a fit that disagrees with the given points by a constant offset (another
+// annotation convention) is shifted back onto the given convention, while a point the fit sees
+// moved still moves in the target; without the correction the target is the fit itself. SetShape
+// moves the points, and tracking continues from there.
+TEST(BlockTracker, FitTargetKeepsGivenConventionAndSetShapeMoves) {
   const cv::Mat frame = testing::Texture(480, 360, 21, 2.0, /*bgr=*/true);
   const Shape first = testing::GridShape(Eigen::Vector2d(240, 180), 18.0);
   const double iod = first.InterOcularDistance();
@@ -109,29 +110,30 @@ TEST(BlockTracker, RefitKeepsGivenConventionAndCorrectsDrift) {
     o.refit_bias.enabled = enabled;
     BlockTracker tracker(o);
     tracker.Start(frame, first);
-    int moved = 0;
-    for (int k = 0; k < 6; ++k) {
+    Shape target;
+    for (int k = 0; k < o.refit_bias.average_refits; ++k) {
       ASSERT_TRUE(tracker.Track(frame).success);
-      moved += tracker.Correct(frame, fit, 0.04);
+      target = tracker.FitTarget(fit);
     }
-    const double err = landmarks::NormalizedMeanError(tracker.last_shape_in_image(), first);
-    if (enabled) {
-      EXPECT_EQ(moved, 0);
-      EXPECT_LT(err, 0.005);
-      // The fit now says one point is 0.3 IOD farther right: the point follows to within the
-      // offset tolerance of fit + offset, no farther.
-      Shape drifted = fit;
-      const int i = landmarks::kNoseBottom;
-      drifted[i] += Eigen::Vector2d(0.3 * iod, 0.0);
-      ASSERT_TRUE(tracker.Track(frame).success);
-      EXPECT_EQ(tracker.Correct(frame, drifted, 0.04), 1);
-      const double target_x = first[i].x() + 0.3 * iod;
-      EXPECT_NEAR(tracker.last_shape_in_image()[i].x(),
-                  target_x - o.refit_bias.offset_tolerance_iod * iod, 0.02 * iod);
-    } else {
-      EXPECT_GT(moved, 40);
-      EXPECT_GT(err, 0.045);  // onto the fit
-    }
+    const double dead = o.refit_bias.dead_zone_iod;
+    EXPECT_NEAR(landmarks::NormalizedMeanError(target, first), enabled ? dead : 0.05, 0.003);
+    // The fit now says one point is 0.08 IOD farther right (within the part tolerance): the target
+    // follows.
+    Shape moved_fit = fit;
+    const int i = landmarks::kNoseBottom;
+    moved_fit[i] += Eigen::Vector2d(0.08 * iod, 0.0);
+    ASSERT_TRUE(tracker.Track(frame).success);
+    target = tracker.FitTarget(moved_fit);
+    EXPECT_NEAR(target[i].x(), first[i].x() + 0.08 * iod + (enabled ? dead : 0.05) * iod, 0.01 * iod);
+    // SetShape puts the point there; the next frame keeps it (its template restarted there) up
+    // to the first-frame template's re-anchoring radius (the texture here did not move).
+    Shape set = tracker.last_shape_in_image();
+    set[i] = target[i];
+    tracker.SetShape(frame, set);
+    EXPECT_NEAR(tracker.last_shape_in_image()[i].x(), target[i].x(), 1e-9);
+    const TrackStep step = tracker.Track(frame);
+    ASSERT_TRUE(step.success);
+    EXPECT_NEAR(step.shape_in_image[i].x(), target[i].x(), o.anchor_radius + 0.6);
   }
 }
 

@@ -154,7 +154,7 @@ TEST(DlibTracker, PeriodicRedetection) {
   const auto seq = DlibTrackVideo(*reader, Detector(), options, {}, &stats);
   EXPECT_EQ(seq.frames.size(), 21u);
   EXPECT_EQ(stats.face_found, 21);
-  EXPECT_GE(stats.detections, 4);  // frames 0, 6, 12, 18 at least
+  EXPECT_EQ(stats.detections, 5);  // frames 0, 5, 10, 15, 20
 }
 
 // Generated clips with head motion and an expression, against the exact truth: every frame found,

@@ -107,11 +107,6 @@ void BlockTrackerOptions::Check() const {
   Require(refit_bias.dead_zone_iod >= 0 && refit_bias.dead_zone_iod < 1.0,
           "refit_bias.dead_zone_iod must be in [0, 1) IOD, got " +
               std::to_string(refit_bias.dead_zone_iod));
-  Require(refit_bias.offset_tolerance_iod >= 0 && refit_bias.offset_tolerance_iod < 1.0,
-          "refit_bias.offset_tolerance_iod must be in [0, 1) IOD, got " +
-              std::to_string(refit_bias.offset_tolerance_iod));
-  Require(refit_bias.blend >= 0 && refit_bias.blend <= 1.0,
-          "refit_bias.blend must be in [0, 1], got " + std::to_string(refit_bias.blend));
 }
 
 Affine2d SimilarityFromTwoPoints(const Eigen::Vector2d& a_now, const Eigen::Vector2d& b_now,
@@ -410,57 +405,56 @@ TrackStep BlockTracker::Track(const cv::Mat& frame) {
   return step;
 }
 
-int BlockTracker::Correct(const cv::Mat& frame, const landmarks::Shape& fit_in_image,
-                          double tolerance_iod, double confident, double far_tolerance_iod) {
-  if (!started_ || lost_ || !fit_in_image.AllFinite()) return 0;
+landmarks::Shape BlockTracker::FitTarget(const landmarks::Shape& fit_in_image) {
+  if (!started_ || lost_ || !fit_in_image.AllFinite()) return fit_in_image;
+  const RefitBiasOptions& b = options_.refit_bias;
+  if (!b.enabled) return fit_in_image;
+  const Affine2d stab_from_image = landmarks::Inverse(image_from_stab_);
+  const double iod = first_shape_.InterOcularDistance();
+  // Still averaging the offset (first b.average_refits fits since Start/Reacquire)?
+  const bool learning = bias_samples_ < b.average_refits;
+  const double n = static_cast<double>(bias_samples_) + 1.0;
+  landmarks::Shape target = fit_in_image;
+  for (int i = 0; i < kNumPoints; ++i) {
+    const size_t k = static_cast<size_t>(i);
+    const Eigen::Vector2d fit = landmarks::Apply(stab_from_image, fit_in_image[i]);
+    const Eigen::Vector2d now = landmarks::Apply(stab_from_image, last_shape_[i]);
+    Eigen::Vector2d& bias = fit_bias_in_stab_[k];
+    if (learning) bias += (now - fit - bias) / n;  // running mean of the disagreement
+    // Offsets within the dead zone are the fit's frame-to-frame noise, not a convention: shrunk.
+    const double dead = b.dead_zone_iod * iod;
+    const Eigen::Vector2d offset = bias.norm() <= dead
+                                       ? Eigen::Vector2d::Zero()
+                                       : Eigen::Vector2d(bias * (1.0 - dead / bias.norm()));
+    target[i] = landmarks::Apply(image_from_stab_, fit + offset);
+  }
+  if (learning) ++bias_samples_;
+  return target;
+}
+
+void BlockTracker::SetShape(const cv::Mat& frame, const landmarks::Shape& shape_in_image,
+                            double min_move_px) {
+  if (!started_ || lost_ || !shape_in_image.AllFinite()) return;
   const cv::Mat gray = ToGray(frame, true);  // the frame just tracked: its face region suffices
   Require(gray.size() == size_, "tracker: frame size changed on correction");
   const Affine2d stab_from_image = landmarks::Inverse(image_from_stab_);
-  const double iod = first_shape_.InterOcularDistance();
   const BlockMatchOptions& m = options_.match;
   const bool pyramid = m.strategy == SearchStrategy::kPyramid;
-  const RefitBiasOptions& b = options_.refit_bias;
-  // Still averaging the offset (first b.average_refits fits since Start/Reacquire)?
-  const bool learning = b.enabled && bias_samples_ < b.average_refits;
-  const double n = static_cast<double>(bias_samples_) + 1.0;
-  int moved = 0;
   for (int i = 0; i < kNumPoints; ++i) {
-    if (IsReference(i)) continue;
     const size_t k = static_cast<size_t>(i);
+    if ((shape_in_image[i] - last_shape_[i]).norm() < min_move_px) continue;
     PointState& p = points_[k];
-    const Eigen::Vector2d fit = landmarks::Apply(stab_from_image, fit_in_image[i]);
-    Eigen::Vector2d& bias = fit_bias_in_stab_[k];
-    if (learning) bias += (p.in_stab - fit - bias) / n;  // running mean of the disagreement
-    // Offsets within the dead zone are the fit's frame-to-frame noise, not a convention: shrunk.
-    const double dead = b.dead_zone_iod * iod;
-    const Eigen::Vector2d offset =
-        !b.enabled || bias.norm() <= dead ? Eigen::Vector2d::Zero()
-                                           : Eigen::Vector2d(bias * (1.0 - dead / bias.norm()));
-    const Eigen::Vector2d target = fit + offset;
-    const bool has_offset = offset.squaredNorm() > 0;
-    const double tol =
-        std::max(last_confidence_[k] >= confident ? far_tolerance_iod : tolerance_iod,
-                 has_offset ? b.offset_tolerance_iod : 0.0) *
-        iod;
-    const double dist = (target - p.in_stab).norm();
-    if (dist <= tol) continue;
-    // Move onto the target, or part way (blend), but always at least inside the tolerance.
-    // A point whose given position disagrees with the fit's style (offset beyond the dead zone) has
-    // shown the fit to be wrong for it by that much: only the excess beyond the tolerance is
-    // corrected (blend). Elsewhere the fit is the better estimate of a drifting block: onto it.
-    const double w = std::max(has_offset ? b.blend : 1.0, 1.0 - tol / dist);
-    p.in_stab += w * (target - p.in_stab);
-    p.velocity.setZero();
+    p.in_stab = landmarks::Apply(stab_from_image, shape_in_image[i]);
+    if (IsReference(i)) {
+      reference_in_image_[i == kReference[0] ? 0 : 1] = shape_in_image[i];
+    }
     SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, m.block), m.block, &p.prev);
     if (pyramid) {
       SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, HalfBlock(m), 2.0), HalfBlock(m),
                   &p.prev_half);
     }
-    last_shape_[i] = landmarks::Apply(image_from_stab_, p.in_stab);
-    ++moved;
+    last_shape_[i] = shape_in_image[i];
   }
-  if (learning) ++bias_samples_;
-  return moved;
 }
 
 TrackStep BlockTracker::Reacquire(const cv::Mat& frame, const landmarks::Shape& shape_in_image) {

@@ -79,7 +79,8 @@ landmarks::ShapeSequence DlibTrackVideo(capture::FrameSource& source, FaceLandma
     rec.timestamp_s = frame.timestamp_s;
 
     std::optional<Detection> found;
-    const bool periodic = options.redetect_every > 0 && since_detection >= options.redetect_every;
+    // Every redetect_every-th frame (1: every frame) runs the detector.
+    const bool periodic = options.redetect_every > 0 && since_detection + 1 >= options.redetect_every;
     if (previous && !periodic) {
       // The refit box comes from the previous points through the average box-to-points relation
       // of dlib's detector. (Keeping the relation of the last detection instead lets a refit

@@ -7,6 +7,7 @@
 
 #include "expcap/base/error.h"
 #include "expcap/capture/skin_segmentation.h"
+#include "expcap/tracking/point_fusion.h"
 
 namespace expcap::tracking {
 namespace {
@@ -71,10 +72,12 @@ void TrackVideoOptions::Check() const {
   tracker.Check();
   Require(segment_every >= 0, "segment_every must be >= 0, got " + std::to_string(segment_every));
   Require(refit_every >= 0, "refit_every must be >= 0, got " + std::to_string(refit_every));
-  Require(refit_tolerance > 0,
-          "refit_tolerance must be > 0, got " + std::to_string(refit_tolerance));
-  Require(refit_far_tolerance > 0,
-          "refit_far_tolerance must be > 0, got " + std::to_string(refit_far_tolerance));
+  fusion.Check();
+  Require(given_points_dead_zone_iod >= 0 && given_points_dead_zone_iod < 1.0,
+          "given_points_dead_zone_iod must be in [0, 1) IOD, got " +
+              std::to_string(given_points_dead_zone_iod));
+  Require(refit_confidence_drop > 0 && refit_confidence_drop <= 1.0,
+          "refit_confidence_drop must be in (0, 1], got " + std::to_string(refit_confidence_drop));
   Require(redetect_every >= 1,
           "redetect_every must be >= 1, got " + std::to_string(redetect_every));
   Require(max_frames == -1 || max_frames >= 1,
@@ -149,6 +152,12 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
   if (!first_shape_in_image) tracker_options.refit_bias.enabled = false;
   BlockTracker tracker(tracker_options);
   tracker.Start(frame.bgr, first);  // validates the points against the frame
+  PointFusionOptions fusion_options = options.fusion;
+  if (first_shape_in_image) fusion_options.dead_zone_iod = options.given_points_dead_zone_iod;
+  PointFusion fusion(fusion_options);
+  fusion.Reset(first);
+  int since_fit = 0;  // frames tracked since the last fit
+  double mean_confidence = 1.0;  // running mean of the frames' match confidence
 
   std::optional<capture::SkinModel> skin;
   std::optional<cv::Rect> face_box;
@@ -201,17 +210,24 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
           tracker.MarkLost();  // wait for a re-detection
         }
       }
-      if (step.success && refit && options.refit_every > 0 &&
-          (stats.frames - 1) % options.refit_every == 0) {
-        const auto t1 = Clock::now();
-        const auto fit = refit(frame.bgr, step.shape_in_image);
-        stats.refit_ms += MsSince(t1);
-        ++stats.refits;
-        if (fit) {
-          const int moved = tracker.Correct(frame.bgr, *fit, options.refit_tolerance,
-                                            options.refit_confident, options.refit_far_tolerance);
-          stats.refit_moved += moved;
-          if (moved > 0) step.shape_in_image = tracker.last_shape_in_image();
+      if (step.success) {
+        fusion.Predict(step.shape_in_image, step.point_confidence);
+        ++since_fit;
+        // A sudden drop of the match quality (a blink, a fast turn) is when blocks slide: fit now.
+        const bool slipping = step.confidence < mean_confidence - options.refit_confidence_drop;
+        mean_confidence += 0.1 * (step.confidence - mean_confidence);
+        if (slipping) ++stats.refits_on_drop;
+        if (refit && options.refit_every > 0 && (since_fit >= options.refit_every || slipping)) {
+          const auto t1 = Clock::now();
+          const auto fit = refit(frame.bgr, step.shape_in_image);
+          stats.refit_ms += MsSince(t1);
+          ++stats.refits;
+          since_fit = 0;
+          if (fit && fit->AllFinite()) {
+            fusion.Update(tracker.FitTarget(*fit));
+            tracker.SetShape(frame.bgr, fusion.shape());
+            step.shape_in_image = tracker.last_shape_in_image();
+          }
         }
       }
       if (!step.success) lost_for = 0;
@@ -227,6 +243,8 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
         ++stats.redetections;
         if (found && found->AllFinite()) {
           step = tracker.Reacquire(frame.bgr, *found);
+          fusion.Reset(step.shape_in_image);
+          since_fit = 0;
           ++stats.reacquisitions;
           lost_for = 0;
         }

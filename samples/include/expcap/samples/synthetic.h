@@ -103,6 +103,20 @@ struct ClipOptions {
   double lighting_drift = 0;   // 0 none .. 1 strong (global gain +-15 % and a moving gradient)
   double noise_sigma = 0;      // Gaussian sensor noise, 8-bit grey levels
   bool relax = true;           // expression relaxes towards neutral after the apex
+  // What real talking faces add (issue 7), all off by default so existing clips stay identical:
+  // out-of-plane head turn (yaw about the vertical axis), amplitude in degrees (<= 30): every
+  // point moves sideways by its depth in a mean face depth model (nose tip most, ears least)
+  // times sin(yaw), and the texture with it (orthographic projection, the head outline stays);
+  double yaw_deg = 0;
+  // blinks every this many seconds (0: none): the upper lids close onto the lower ones in 0.1 s
+  // and open in 0.15 s;
+  double blink_every_s = 0;
+  // talking: the mouth opens and closes at syllable rate (~4 Hz, varying depth) by up to this
+  // many IOD (lower lip and chin down; 0: none; <= 0.5);
+  double talk = 0;
+  // motion blur: exposure as a fraction of the frame interval (0: none .. 1): the frame is
+  // smeared along the head's image motion during the exposure (truth at mid-exposure).
+  double motion_blur = 0;
   uint64_t seed = 1;           // head motion phases, background, noise
   int crf = 18;                // video writer quality (WriteClip only)
   void Check() const;          // throws expcap::Error naming the bad field

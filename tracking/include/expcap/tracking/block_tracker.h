@@ -33,7 +33,7 @@
 
 namespace expcap::tracking {
 
-// Bias-corrected re-anchoring (see BlockTracker::Correct). The independent fit (dlib's shape
+// Bias-corrected fits (see BlockTracker::FitTarget). The independent fit (dlib's shape
 // predictor) has its own, face- and expression-dependent error (3-7 % IOD on generated faces, on
 // the jaw contour above all) and its own convention for where a contour point lies; the given
 // first-frame points (a user's annotation, paper 6.1) may follow another. Re-anchoring onto the
@@ -52,18 +52,6 @@ struct RefitBiasOptions {
   // 2.4-3.2 % mean; hence TrackVideo disables the correction there.
   int average_refits = 3;
   double dead_zone_iod = 0.01;
-  // A point with an offset (beyond the dead zone) that is farther than the refit tolerance from
-  // its target moves this fraction of the way (1: onto it), but at least back onto the tolerance
-  // circle. 0 (default): only the excess is corrected; the fit's error also changes with the
-  // expression (dlib on a generated "surprise" jaw), and a block that tracks well keeps its place
-  // within the tolerance. Points without an offset always move onto the fit (as before).
-  // Measured (bench/README.md): generated faces from the true first frame, 10 H.264 clips,
-  // 2.86 % -> 0.83 % mean NME, worst frame 8.7 % -> 3.2 %.
-  double blend = 0.0;
-  // Refit tolerance (IOD units) of points with an offset: at least this, whatever Correct() is
-  // given. The fit's error on such a face moves by a few % IOD with the expression; the block
-  // tracker alone stays within 2.5 % on generated faces (bench/README.md), drift beyond is caught.
-  double offset_tolerance_iod = 0.08;
 };
 
 struct BlockTrackerOptions {
@@ -120,17 +108,16 @@ class BlockTracker {
   // templates and stabilised frame. The frame's own result is returned (tracked from there).
   TrackStep Reacquire(const cv::Mat& frame, const landmarks::Shape& shape_in_image);
 
-  // Re-anchoring on an independent fit of the same frame (e.g. dlib's shape predictor, paper 6.1
-  // leaves the first-frame points to the user; a detector is our user): points of the last
-  // tracked frame farther than tolerance_iod * IOD from `fit_in_image` move onto it and restart
-  // their previous-frame template there. Returns how many moved. Call after a successful Track().
-  // Points whose last confidence is at least `confident` are moved only beyond far_tolerance_iod:
-  // a well matched block is more precise than the fit, a poorly matched one (flat skin, the jaw
-  // line) is not.
-  // With options().refit_bias enabled the target of each point is the fit plus its learned
-  // offset (RefitBiasOptions), not the fit itself.
-  int Correct(const cv::Mat& frame, const landmarks::Shape& fit_in_image, double tolerance_iod,
-              double confident = 2.0, double far_tolerance_iod = 1e9);
+  // Correction by an independent fit of the same frame (dlib's shape predictor; paper 6.1 leaves
+  // the first-frame points to the user, a detector is our user). FitTarget returns where the fit
+  // says the points are in the tracker's own convention: with options().refit_bias enabled, the
+  // fit plus each point's learned offset (RefitBiasOptions), else the fit itself. SetShape then
+  // moves the points of the last tracked frame (e.g. to a fusion of track and fit, point_fusion.h)
+  // and restarts the previous-frame template of each point that moved by at least min_move_px.
+  // Both only after a successful Track() (no-ops when lost).
+  landmarks::Shape FitTarget(const landmarks::Shape& fit_in_image);
+  void SetShape(const cv::Mat& frame, const landmarks::Shape& shape_in_image,
+                double min_move_px = 0.05);
 
   // Declares the face lost (e.g. colour segmentation found none): Track() must not be called
   // again before Reacquire().
@@ -177,7 +164,7 @@ class BlockTracker {
   std::array<Eigen::Vector2d, 2> reference_velocity_;
   std::vector<PointState> points_;
   std::array<double, landmarks::kNumPoints> last_confidence_{};
-  // Refit offset per point (stabilised px): tracker minus fit, learned by Correct().
+  // Refit offset per point (stabilised px): tracker minus fit, learned by FitTarget().
   std::array<Eigen::Vector2d, landmarks::kNumPoints> fit_bias_in_stab_{};
   int bias_samples_ = 0;  // fits averaged into fit_bias_in_stab_
   cv::Mat gray_;  // grey conversion buffer, frame size

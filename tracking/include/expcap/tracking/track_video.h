@@ -13,27 +13,32 @@
 #include "expcap/capture/frame_source.h"
 #include "expcap/landmarks/shape.h"
 #include "expcap/tracking/block_tracker.h"
+#include "expcap/tracking/point_fusion.h"
 
 namespace expcap::tracking {
 
 struct TrackVideoOptions {
   BlockTrackerOptions tracker;
   // Colour segmentation (6.1 step 1) every this many frames (0: off). A frame whose segmentation
-  // finds no face, or whose tracked eye corners fall outside the face mask, is lost.
-  int segment_every = 1;
+  // finds no face, or whose tracked eye corners fall outside the face mask, is lost. Off by
+  // default: it cost more than the block matching (0.5-1.4 ms/frame, perf on the annotated
+  // slice) and the match scores already notice a face that leaves (tests/cli FaceLeavesAndReturns).
+  int segment_every = 0;
   // While lost, the re-detector runs every this many frames (1: every frame).
   int redetect_every = 3;
-  // Re-anchoring: every this many frames (0: off) the refitter (dlib's shape predictor in the
-  // face box) fits the frame; points farther than refit_tolerance IODs from it move onto it, but
-  // points matched with confidence >= refit_confident only when farther than refit_far_tolerance
-  // (refit_confident > 1: no such exemption). Measured trade-off (bench/README.md): on real video
-  // re-anchoring is what keeps jaw and mouth locked (cap12: 22 % -> 2.2 % NME vs dlib); on
-  // generated faces, where dlib itself errs by 3-7 % IOD, it imports dlib's error: use
-  // refit_every = 0 there.
-  int refit_every = 2;
-  double refit_tolerance = 0.04;
-  double refit_confident = 1.01;
-  double refit_far_tolerance = 0.1;
+  // Correction by an independent fit: every this many frames (0: off) the refitter (dlib's shape
+  // predictor in the face box) fits the frame, and the fit is fused with the tracked points
+  // (point_fusion.h): the blocks give the motion, the fit removes the drift. Every frame by
+  // default: annotated dev slice (bench/README.md) 1.27 % every frame, 1.40 % every 2nd, 1.51 %
+  // every 4th (dlib alone 1.29 %), and fits every 2nd frame leave a sawtooth (jitter above dlib's).
+  int refit_every = 1;
+  // ... and also on a frame whose mean match confidence fell this much below its running mean.
+  double refit_confidence_drop = 0.05;
+  PointFusionOptions fusion;
+  // With given first points (a user's convention, not dlib's) the fusion ignores the first this
+  // many IOD of each disagreement (PointFusionOptions::dead_zone_iod): dlib's expression-dependent
+  // error on top of the learned offset is not imported, drift beyond it still is corrected.
+  double given_points_dead_zone_iod = 0.05;
   int64_t max_frames = -1;  // stop after this many frames (-1: whole source)
   void Check() const;       // throws expcap::Error naming the bad field
 };
@@ -46,7 +51,7 @@ struct TrackVideoStats {
   int64_t redetections = 0;    // re-detector calls
   int64_t segment_lost = 0;    // frames the segmentation declared lost
   int64_t refits = 0;          // refitter calls
-  int64_t refit_moved = 0;     // points moved by re-anchoring, total
+  int64_t refits_on_drop = 0;  // frames whose confidence drop asked for a fit
   bool segmentation_used = false;
   double track_ms = 0, segment_ms = 0, redetect_ms = 0, refit_ms = 0;  // wall time per stage, total, ms
 };
