@@ -505,5 +505,57 @@ TEST(SyntheticPixels, BackgroundIsNotSkinColoured) {
   EXPECT_GT(skin_fraction(cv::Rect(cvRound(cheek.x()) - 8, cvRound(cheek.y()) - 8, 16, 16)), 0.8);
 }
 
+// The talking-face extensions (issue 7): each does what it says to the truth, and is off by
+// default (a clip without them is unchanged).
+TEST(Synthetic, YawBlinksTalkingAndMotionBlur) {
+  const Person person = MakePerson(0, 11);
+  ClipOptions base;
+  base.width = 320;
+  base.height = 240;
+  base.iod_px = 70;
+  base.frames = 100;
+  base.expression = Expression::kNeutral;
+  base.head.translation_px = 20;
+  const ClipGenerator plain(person, base);
+  ClipOptions o = base;
+  o.yaw_deg = 20;
+  o.blink_every_s = 1.0;
+  o.talk = 0.2;
+  const ClipGenerator rich(person, o);
+  const double iod = person.neutral_in_face.InterOcularDistance();
+  double max_nose_shift = 0, min_lid_gap = 1e9, max_mouth_open = 0;
+  for (int k = 0; k < o.frames; ++k) {
+    const landmarks::Shape a = plain.TruthInFace(k), b = rich.TruthInFace(k);
+    // Yaw: the nose tip (in front of the eyes) moves sideways relative to the eye corners.
+    const double eyes_a = 0.5 * (a[35].x() + a[44].x()), eyes_b = 0.5 * (b[35].x() + b[44].x());
+    max_nose_shift = std::max(max_nose_shift, std::abs((b[29].x() - eyes_b) - (a[29].x() - eyes_a)));
+    min_lid_gap = std::min(min_lid_gap, (b[40].y() - b[36].y()) / (a[40].y() - a[36].y()));
+    max_mouth_open = std::max(max_mouth_open, (b[56].y() - a[56].y()) / iod);
+    // Lids never cross (the closed eye keeps a sliver).
+    EXPECT_GT(b[40].y(), b[36].y()) << k;
+    EXPECT_GT(b[45].y(), b[43].y()) << k;
+  }
+  // 0.55 IOD nose depth at up to 20 degrees: sin(20 deg) * 0.55 = 0.19 IOD at the extreme.
+  EXPECT_GT(max_nose_shift, 0.12 * iod);
+  EXPECT_LT(max_nose_shift, 0.2 * iod);
+  EXPECT_LT(min_lid_gap, 0.2);   // a blink closes the eye
+  EXPECT_GT(max_mouth_open, 0.1);  // the lower lip goes down by up to talk IOD
+  EXPECT_LE(max_mouth_open, 0.2 + 1e-9);
+  // Motion blur smears the frame but not the truth; without it the frame is unchanged.
+  ClipOptions blurred = base;
+  blurred.motion_blur = 1.0;
+  const ClipGenerator blur(person, blurred);
+  int moving = 0;
+  for (int k : {5, 30, 60}) {
+    landmarks::Shape t0, t1;
+    const cv::Mat f0 = plain.RenderFrame(k, &t0), f1 = blur.RenderFrame(k, &t1);
+    EXPECT_LT(landmarks::NormalizedMeanError(t0, t1), 1e-12);
+    const double diff = cv::norm(f0, f1, cv::NORM_L1) / f0.total();
+    if (diff > 0.5) ++moving;
+  }
+  EXPECT_GE(moving, 2);
+  EXPECT_EQ(cv::norm(plain.RenderFrame(7), ClipGenerator(person, base).RenderFrame(7), cv::NORM_INF), 0);
+}
+
 }  // namespace
 }  // namespace expcap::samples
