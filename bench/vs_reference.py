@@ -20,6 +20,8 @@ import json
 import math
 import sys
 
+from score_annotated import percentile as pct  # same percentile rule in both scorers
+
 STABLE = [35, 38, 41, 44, 32, 27]
 
 
@@ -36,15 +38,6 @@ def read_track(path):
                 continue
             out[frame] = [(float(row[col[f"x_{i}"]]), float(row[col[f"y_{i}"]])) for i in range(59)]
     return out
-
-
-def pct(sorted_vals, q):
-    if not sorted_vals:
-        return float("nan")
-    k = (len(sorted_vals) - 1) * q
-    lo = math.floor(k)
-    hi = min(lo + 1, len(sorted_vals) - 1)
-    return sorted_vals[lo] + (sorted_vals[hi] - sorted_vals[lo]) * (k - lo)
 
 
 def centre(shape):
