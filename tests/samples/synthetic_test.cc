@@ -535,9 +535,10 @@ TEST(Synthetic, YawBlinksTalkingAndMotionBlur) {
     EXPECT_GT(b[40].y(), b[36].y()) << k;
     EXPECT_GT(b[45].y(), b[43].y()) << k;
   }
-  // 0.55 IOD nose depth at up to 20 degrees: sin(20 deg) * 0.55 = 0.19 IOD at the extreme.
-  EXPECT_GT(max_nose_shift, 0.12 * iod);
-  EXPECT_LT(max_nose_shift, 0.2 * iod);
+  // Nose tip 0.55 IOD in front, outer eye corners 0.15 behind the eye plane, at up to 20 degrees:
+  // (0.55 + 0.15) * sin(20 deg) = 0.24 IOD at the extreme.
+  EXPECT_GT(max_nose_shift, 0.15 * iod);
+  EXPECT_LT(max_nose_shift, 0.25 * iod);
   EXPECT_LT(min_lid_gap, 0.2);   // a blink closes the eye
   EXPECT_GT(max_mouth_open, 0.1);  // the lower lip goes down by up to talk IOD
   EXPECT_LE(max_mouth_open, 0.2 + 1e-9);
