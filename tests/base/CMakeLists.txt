@@ -1,2 +1,3 @@
-# base tests: SHA-256 (OpenSSL) against the FIPS 180-4 vectors.
+# base tests: SHA-256 (OpenSSL) against the FIPS 180-4 vectors; the data search path.
 expcap_add_test(base sha256 SRCS sha256_test.cc LINK expcap::base)
+expcap_add_test(base data_path SRCS data_path_test.cc LINK expcap::base)
