@@ -15,6 +15,8 @@ add_executable(expcap
   landmarks_command.cc
   track_command.cc
   batch_command.cc
+  face_inputs.cc
+  shape_model_command.cc
 )
 target_link_libraries(expcap PRIVATE expcap::base expcap::landmarks expcap::capture expcap::samples
   CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -23,3 +23,6 @@ expcap_add_test(cli autorotate SRCS autorotate_cli_test.cc
   LINK expcap::capture expcap::landmarks expcap::samples expcap_opencv nlohmann_json::nlohmann_json)
 add_dependencies(cli_autorotate expcap)
 target_compile_definitions(cli_autorotate PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")
+expcap_add_test(cli shape_model SRCS shape_model_cli_test.cc LINK expcap::landmarks expcap::samples)
+add_dependencies(cli_shape_model expcap)
+target_compile_definitions(cli_shape_model PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")

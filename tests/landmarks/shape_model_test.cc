@@ -14,6 +14,7 @@
 #include <Eigen/QR>
 #include <gtest/gtest.h>
 
+#include "expcap/base/data_path.h"
 #include "expcap/base/error.h"
 #include "expcap/landmarks/formats.h"
 #include "test_support.h"
@@ -392,6 +393,20 @@ TEST(PointDistributionModel, RealLfpwShapesGiveACompactModelThatFitsHeldOutFaces
   }
   EXPECT_LT(sum / static_cast<double>(test.size()), 0.03);
   EXPECT_LT(worst, 0.10);
+}
+
+TEST(PointDistributionModel, ShippedModelIsFoundAndFitsItsOwnModes) {
+  // models/shape_model_59.json, through the data search path (the source tree's models/).
+  const PointDistributionModel pdm = PointDistributionModel::Load(FindDataFile("shape_model_59.json"));
+  ASSERT_EQ(pdm.num_points(), kNumPoints);
+  EXPECT_GE(pdm.pca().num_samples(), 800);
+  EXPECT_FALSE(pdm.provenance().empty());
+  std::mt19937 rng(15);
+  const Eigen::VectorXd b = 1.5 * pdm.pca().StandardDeviations();
+  const Affine2d t = RandomSimilarity(rng);
+  const Shape truth = ShapeFromMatrix(ApplyToPoints(t, pdm.ShapeFromCoefficients(b)));
+  const auto fit = pdm.Fit(truth, {}, {.max_sigma = 3.0, .max_iterations = 200, .tolerance = 1e-14});
+  EXPECT_LT(NormalizedMeanError(fit.plausible_in_image, truth), 1e-6);
 }
 
 }  // namespace

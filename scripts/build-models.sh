@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Regenerates the derived models shipped in models/ from the real annotations in shared/data,
+# through the expcap program (so the files are exactly what a user would build):
+#   models/shape_model_59.json         the tracker's 59-point shape model (PDM)
+# Usage: scripts/build-models.sh [BUILD_DIR]   (EXPCAP_SHARED_DATA overrides ../shared/data)
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${1:-$root/build}
+bin=${EXPCAP_BIN:-$build/cli/expcap}
+data=${EXPCAP_SHARED_DATA:-$root/../shared/data}
+faces=$data/shapes/lfpw_train_68pt
+[ -x "$bin" ] || { echo "build-models: no expcap program at $bin (build first)" >&2; exit 1; }
+[ -d "$faces" ] || { echo "build-models: $faces not found (set EXPCAP_SHARED_DATA)" >&2; exit 1; }
+count=$(find "$faces" -maxdepth 1 -name '*.pts' | wc -l)
+provenance="$count iBUG 68-point annotations of the LFPW training faces (300-W, lfpw/trainset), mapped to the expcap59 points; iBUG research-only terms; mean and eigenvectors only"
+# 7 significant digits: far below annotation noise (1e-7 of a face), keeps each file small.
+"$bin" -q shape-model build "$faces" -o "$root/models/shape_model_59.json" --digits 7 \
+  --provenance "$provenance"
+ls -l "$root/models/shape_model_59.json"
