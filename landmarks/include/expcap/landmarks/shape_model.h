@@ -79,6 +79,8 @@ struct PcaOptions {
 // variances (divided by n - 1), in squared units of the samples.
 class Pca {
  public:
+  // An empty model (no dimensions); only Fit and FromJson make real ones.
+  Pca() = default;
   // samples_rows: n x d, one sample a row. Throws expcap::Error for n < 2, d < 1, non-finite
   // samples, bad options, or an eigen-decomposition that does not succeed.
   static Pca Fit(const Eigen::MatrixXd& samples_rows, const PcaOptions& options = {});
@@ -117,7 +119,6 @@ class Pca {
   static Pca FromJson(const nlohmann::json& j, const std::string& where = "pca");
 
  private:
-  Pca() = default;
   Eigen::VectorXd mean_;
   Eigen::MatrixXd components_;
   Eigen::VectorXd variances_;
