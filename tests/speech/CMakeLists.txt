@@ -1,0 +1,4 @@
+# speech tests: text rules against hand-written expectations, mouth shapes on generated and real
+# faces, sequencing, synthesis and the `expcap speak` command.
+expcap_add_test(speech text SRCS text_test.cc LINK expcap::speech)
+expcap_add_test(speech mouth SRCS mouth_test.cc LINK expcap::speech expcap::samples)
