@@ -15,13 +15,14 @@ void MoraTimingOptions::Check() const {
           "phrase pause must be in [0, 10] s");
   Require(std::isfinite(sentence_pause_s) && sentence_pause_s >= 0 && sentence_pause_s <= 10,
           "sentence pause must be in [0, 10] s");
+  Require(std::isfinite(lead_in_s) && lead_in_s >= 0 && lead_in_s <= 10, "lead-in must be in [0, 10] s");
 }
 
 std::vector<Phoneme> TimeMorae(const std::vector<Mora>& morae, const MoraTimingOptions& options) {
   options.Check();
   const double mora_s = 1.0 / options.morae_per_second;
   std::vector<Phoneme> out;
-  double t = 0;
+  double t = options.lead_in_s;
   auto push = [&](PhonemeKind kind, std::string symbol, int mora, double duration) {
     Phoneme p;
     p.kind = kind;

@@ -2,3 +2,5 @@
 # faces, sequencing, synthesis and the `expcap speak` command.
 expcap_add_test(speech text SRCS text_test.cc LINK expcap::speech)
 expcap_add_test(speech mouth SRCS mouth_test.cc LINK expcap::speech expcap::samples)
+expcap_add_test(speech synth SRCS synth_test.cc LINK expcap::speech expcap::samples)
+expcap_add_test(speech sequence SRCS sequence_test.cc LINK expcap::speech expcap::samples)

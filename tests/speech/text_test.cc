@@ -155,6 +155,7 @@ TEST(Timing, MoraeLastOneOverTheRate) {
   MoraTimingOptions o;
   o.morae_per_second = 5;
   o.consonant_fraction = 0.4;
+  o.lead_in_s = 0;
   const auto p = TimeMorae(KanaToMorae("かあ"), o);
   ASSERT_EQ(p.size(), 3u);
   EXPECT_EQ(p[0].symbol, "k");
@@ -169,6 +170,7 @@ TEST(Timing, SpecialMoraeAndPauses) {
   o.morae_per_second = 10;
   o.phrase_pause_s = 0.3;
   o.sentence_pause_s = 0.6;
+  o.lead_in_s = 0.05;
   const auto p = TimeMorae(KanaToMorae("きっ、とーん。"), o);
   // k i Q _ t o(long) N __
   ASSERT_EQ(p.size(), 8u);

@@ -29,10 +29,12 @@ struct MoraTimingOptions {
   double consonant_fraction = 0.35;
   double phrase_pause_s = 0.25;    // 、 ,
   double sentence_pause_s = 0.5;   // 。 . ! ?
+  double lead_in_s = 0.2;          // silence (the mouth at rest) before the first phoneme
   void Check() const;
 };
 
-// Phonemes of the morae in order, with times from the mora-timing model: every mora lasts
+// Phonemes of the morae in order, with times from the mora-timing model (the first starting at
+// lead_in_s): every mora lasts
 // 1 / morae_per_second (N, Q and ー too), pauses last their own time. A ー lengthens the vowel
 // before it (one phoneme spanning both morae).
 std::vector<Phoneme> TimeMorae(const std::vector<Mora>& morae, const MoraTimingOptions& options = {});
