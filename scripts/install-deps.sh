@@ -6,7 +6,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake pkg-config
   libopencv-dev libeigen3-dev libceres-dev
-  libavformat-dev libavcodec-dev libswscale-dev libavutil-dev libx264-dev ffmpeg
+  libavformat-dev libavcodec-dev libswscale-dev libswresample-dev libavutil-dev libx264-dev ffmpeg
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libsqlite3-dev libsqlitecpp-dev sqlite3
   libdlib-dev libdlib-data

@@ -9,6 +9,7 @@ extern "C" {
 #include <libavformat/avformat.h>
 #include <libavutil/error.h>
 #include <libavutil/frame.h>
+#include <libswresample/swresample.h>
 #include <libswscale/swscale.h>
 }
 
@@ -56,6 +57,11 @@ struct SwsContextDeleter {
   void operator()(SwsContext* ctx) const { sws_freeContext(ctx); }
 };
 using SwsContextPtr = std::unique_ptr<SwsContext, SwsContextDeleter>;
+
+struct SwrContextDeleter {
+  void operator()(SwrContext* ctx) const { swr_free(&ctx); }
+};
+using SwrContextPtr = std::unique_ptr<SwrContext, SwrContextDeleter>;
 
 struct DictionaryDeleter {
   void operator()(AVDictionary* dict) const { av_dict_free(&dict); }

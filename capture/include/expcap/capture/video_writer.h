@@ -2,12 +2,24 @@
 #pragma once
 
 #include <filesystem>
+#include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 
 #include <opencv2/core.hpp>
 
 namespace expcap::capture {
+
+// An audio track muxed beside the video: 16-bit PCM given to VideoWriter::WriteAudio, resampled by
+// libswresample to what the encoder takes, encoded with FFmpeg's native AAC encoder by default.
+struct AudioTrackOptions {
+  int sample_rate = 0;   // Hz of the samples given to WriteAudio; 0: the file has no audio stream
+  int channels = 1;      // 1 (mono) or 2 (stereo, samples interleaved)
+  std::string codec = "aac";
+  int64_t bit_rate = 96000;  // bits per second
+  void Check() const;
+};
 
 struct VideoWriterOptions {
   double fps = 25.0;              // frames per second of the output; timestamps are i / fps
@@ -17,6 +29,7 @@ struct VideoWriterOptions {
   std::string preset = "veryfast";
   int64_t bit_rate = 0;  // bits per second for codecs without CRF; 0 = chosen from size
   int threads = 0;       // encoder threads, 0 = auto
+  AudioTrackOptions audio;  // no audio unless audio.sample_rate > 0
   void Check() const;
 };
 
@@ -37,13 +50,17 @@ class VideoWriter {
 
   // Appends one 8-bit BGR frame of the opened size (a different size is an Error).
   void Write(const cv::Mat& bgr);
-  // Flushes the encoder, writes the trailer and renames into place. Idempotent.
+  // Appends audio samples (interleaved when stereo; audio.sample_rate per second), at any point
+  // before Close(). Audio time 0 is video time 0. An Error when the writer has no audio stream.
+  void WriteAudio(std::span<const int16_t> samples);
+  // Flushes the encoders, writes the trailer and renames into place. Idempotent.
   void Close();
 
   // Encoder actually used ("mpeg4" when libx264 was asked for but is missing); empty until the
   // encoder is set up (at Open with a size, else at the first Write).
   const std::string& codec_used() const;
   int64_t frames_written() const;
+  int64_t audio_samples_written() const;  // per channel
 
   class Impl;
 
