@@ -15,6 +15,7 @@ add_executable(expcap
   landmarks_command.cc
   track_command.cc
   batch_command.cc
+  speak_command.cc
 )
 target_link_libraries(expcap PRIVATE expcap::base expcap::landmarks expcap::capture expcap::samples
   CLI11::CLI11 nlohmann_json::nlohmann_json)
@@ -25,3 +26,4 @@ target_link_libraries(expcap PRIVATE expcap::normalize expcap::averaging)
 target_compile_definitions(expcap PRIVATE EXPCAP_VERSION="${PROJECT_VERSION}")
 expcap_set_warnings(expcap)
 target_link_libraries(expcap PRIVATE expcap::batch)
+target_link_libraries(expcap PRIVATE expcap::speech)

@@ -24,5 +24,6 @@ void RegisterPlot(CLI::App& app, const GlobalFlags& flags);
 void RegisterLandmarks(CLI::App& app, const GlobalFlags& flags);
 void RegisterTrack(CLI::App& app, const GlobalFlags& flags);
 void RegisterBatch(CLI::App& app, const GlobalFlags& flags);
+void RegisterSpeak(CLI::App& app, const GlobalFlags& flags);
 
 }  // namespace expcap::cli

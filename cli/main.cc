@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
   expcap::cli::RegisterLandmarks(app, flags);
   expcap::cli::RegisterTrack(app, flags);
   expcap::cli::RegisterBatch(app, flags);
+  expcap::cli::RegisterSpeak(app, flags);
 
   try {
     app.parse(argc, argv);

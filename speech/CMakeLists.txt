@@ -21,8 +21,9 @@ target_link_libraries(expcap_speech_espeak INTERFACE ${EXPCAP_ESPEAK_NG_LIBRARY}
 target_include_directories(expcap_speech_espeak SYSTEM INTERFACE ${EXPCAP_ESPEAK_NG_INCLUDE})
 
 expcap_add_library(speech
-  SRCS src/kana.cc src/text.cc src/mecab_reader.cc src/timing.cc src/mouth.cc src/population.cc src/synth.cc src/sequence.cc
+  SRCS src/kana.cc src/text.cc src/mecab_reader.cc src/timing.cc src/mouth.cc src/population.cc src/synth.cc src/sequence.cc src/speak.cc
   PUBLIC_LINK expcap::base expcap::landmarks
-  PRIVATE_LINK expcap_speech_mecab expcap_speech_espeak)
+  PRIVATE_LINK expcap_speech_mecab expcap_speech_espeak expcap::capture expcap::viz expcap_opencv
+               nlohmann_json::nlohmann_json)
 target_compile_definitions(expcap_speech PRIVATE
   EXPCAP_MECAB_IPADIC_DIR="${EXPCAP_MECAB_IPADIC_DIR}")

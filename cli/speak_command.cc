@@ -1,0 +1,134 @@
+// expcap speak FACE --text TEXT | --text-file F [--rate R] [--no-audio] -o OUT.mp4 [--csv POINTS.csv]
+// [--cues CUES.json|CUES.tsv] [--sheet OUT.png]: the face says Japanese text (paper 5): basic mouth
+// shapes of its own mouth (5.1), sequenced from the text and timed by the synthesised audio (5.2),
+// drawn into an MP4 with the sound.
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cli_util.h"
+#include "commands.h"
+#include "expcap/base/error.h"
+#include "expcap/landmarks/formats.h"
+#include "expcap/speech/speak.h"
+#include "progress_bar.h"
+
+namespace expcap::cli {
+namespace {
+
+struct SpeakArgs {
+  std::string face, text, text_file, output, csv, cues, sheet;
+  double rate = speech::MoraTimingOptions{}.morae_per_second;
+  double fps = speech::SpeakOptions{}.fps;
+  bool no_audio = false;
+  std::vector<double> width_weights, opening_weights, thickness_weights;
+};
+
+std::array<double, 3> Weights(const std::vector<double>& given, const std::array<double, 3>& fallback,
+                              const std::string& option) {
+  if (given.empty()) return fallback;
+  Require(given.size() == 3, option + ": expected three weights SMALL,MEDIUM,LARGE");
+  return {given[0], given[1], given[2]};
+}
+
+std::string ReadTextFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  Require(in.good(), "--text-file " + path + ": cannot open");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
+  // Every output is checked before anything is written: a failure leaves files as they were.
+  RequireExtension(args.output, {".mp4", ".mkv", ".mov"}, "--output", "OUT.mp4 (.mkv, .mov)");
+  std::vector<std::pair<std::string, std::string>> outputs = {{"--output", args.output}};
+  if (!args.csv.empty()) {
+    RequireExtension(args.csv, {".csv"}, "--csv", "POINTS.csv");
+    outputs.push_back({"--csv", args.csv});
+  }
+  if (!args.cues.empty()) {
+    RequireExtension(args.cues, {".json", ".tsv"}, "--cues", "CUES.json or CUES.tsv");
+    outputs.push_back({"--cues", args.cues});
+  }
+  if (!args.sheet.empty()) {
+    RequireExtension(args.sheet, {".png"}, "--sheet", "OUT.png");
+    outputs.push_back({"--sheet", args.sheet});
+  }
+  for (const auto& [option, path] : outputs) {
+    RequireOutputFolder(path, option);
+    RequireNotAnInput(path, args.face, option, "face file (FACE)");
+    if (!args.text_file.empty()) RequireNotAnInput(path, args.text_file, option, "text file (--text-file)");
+  }
+
+  speech::SpeakOptions so;
+  so.timing.morae_per_second = args.rate;
+  so.audio = !args.no_audio;
+  so.fps = args.fps;
+  speech::MouthOptions mo;
+  mo.width_weights = Weights(args.width_weights, mo.width_weights, "--width-weights");
+  mo.opening_weights = Weights(args.opening_weights, mo.opening_weights, "--opening-weights");
+  mo.thickness_weights = Weights(args.thickness_weights, mo.thickness_weights, "--thickness-weights");
+  so.Check();
+  mo.Check();
+  const std::string text = args.text_file.empty() ? args.text : ReadTextFile(args.text_file);
+
+  const landmarks::Shape face = landmarks::ReadFirstShape(args.face);
+  const speech::MouthModel model(face, speech::DefaultMouthPopulation(), mo);
+  const speech::Utterance u = speech::Speak(model, text, so);
+  if (!u.reading.unread.empty() && !flags.quiet) {
+    std::string skipped;
+    for (const auto& s : u.reading.unread) skipped += (skipped.empty() ? "" : " ") + s;
+    std::fprintf(stderr, "expcap: warning: not read, skipped: %s\n", skipped.c_str());
+  }
+  {
+    ProgressBar bar("speak", flags.quiet);
+    speech::WriteSpeechVideo(u, args.output, {}, bar.AsCallback());
+  }
+  if (!args.csv.empty()) speech::WriteSpeechTrackCsv(u, args.csv, args.face);
+  if (!args.cues.empty()) {
+    if (LowerExtension(args.cues) == ".tsv") {
+      speech::WriteCuesTsv(u, args.cues);
+    } else {
+      speech::WriteCuesJson(u, args.cues, args.output);
+    }
+  }
+  if (!args.sheet.empty()) speech::WriteMouthSheet(model, args.sheet, "basic mouth shapes of " + args.face);
+  std::printf("said \"%s\" (%s): %zu morae, %.2f s, %zu frames at %s fps, timing from %s%s\n",
+              speech::MoraeToKana(u.reading.morae).c_str(), speech::MoraeToRomaji(u.reading.morae).c_str(),
+              u.reading.morae.size(), u.duration_s, u.frames.size(), FormatNumber(u.fps).c_str(),
+              u.timing_source.c_str(), u.audio ? ", with sound" : ", silent");
+}
+
+}  // namespace
+
+void RegisterSpeak(CLI::App& app, const GlobalFlags& flags) {
+  auto args = std::make_shared<SpeakArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "speak", "The face says Japanese text: mouth shapes of its own mouth, timed by the synthesised audio");
+  sub->add_option("face", args->face, "The face: points file (.pts, .csv, .json; first frame)")->required();
+  CLI::Option* text = sub->add_option("--text", args->text, "Text: kana, romaji or Japanese with kanji");
+  CLI::Option* file = sub->add_option("--text-file", args->text_file, "Read the text from this UTF-8 file");
+  text->excludes(file);
+  sub->add_option("--rate", args->rate, "Speaking rate, morae per second")->capture_default_str();
+  sub->add_option("--fps", args->fps, "Frames per second of the video")->capture_default_str();
+  sub->add_flag("--no-audio", args->no_audio, "No sound: mouth timing from the mora model");
+  sub->add_option("-o,--output", args->output, "Output video (.mp4)")->required();
+  sub->add_option("--csv", args->csv, "Also write the 59 points of every frame (track CSV)");
+  sub->add_option("--cues", args->cues, "Also write the mouth cues and phonemes (.json or .tsv)");
+  sub->add_option("--sheet", args->sheet, "Also draw the six basic mouth shapes (.png)");
+  sub->add_option("--width-weights", args->width_weights, "omega small,medium,large for the width (eq. 3)")
+      ->delimiter(',')->expected(3);
+  sub->add_option("--opening-weights", args->opening_weights, "omega small,medium,large for the opening")
+      ->delimiter(',')->expected(3);
+  sub->add_option("--thickness-weights", args->thickness_weights, "omega small,medium,large for the thickness")
+      ->delimiter(',')->expected(3);
+  sub->callback([args, &flags] {
+    Require(!args->text.empty() || !args->text_file.empty(), "give the text with --text or --text-file");
+    RunSpeak(*args, flags);
+  });
+}
+
+}  // namespace expcap::cli
