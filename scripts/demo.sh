@@ -97,6 +97,13 @@ for expression in happiness surprise; do
     -o "$RT/$expression.apex.csv" --overlay "$RT/$expression.apex.png" > /dev/null
 done
 
+# --- Step 7: the face says こんにちは, with sound (paper 5, Fig. 6) --------------------------------
+SPEAK="$OUT/speak"
+mkdir -p "$SPEAK"
+step 7 "the face says こんにちは with sound (mouth shapes of its own mouth, timed by espeak-ng) -> $SPEAK"
+"$BIN" -q speak "$FACE" --text "こんにちは" -o "$SPEAK/konnichiwa.mp4" --csv "$SPEAK/konnichiwa.csv" \
+  --cues "$SPEAK/konnichiwa.cues.json" --sheet "$SPEAK/mouth_shapes.png" | sed 's/^/   /'
+
 echo
 echo "== Demo finished in $(( $(date +%s) - START )) s. Results:"
 echo "   videos and ground truth: $SYNTH/ (manifest: $SYNTH/manifest.json)"
@@ -105,3 +112,4 @@ echo "   tracks, scores, overlay video and error plot: $TRACK/ (p00_happiness.ov
 echo "   normalised motion, segments and plots: $MOTION/"
 echo "   expression library: $DB (export $LIB/expressions.json), average plots $LIB/*.average.png"
 echo "   retargeted expressions: $RT/*.mp4 and $RT/*.apex.png"
+echo "   speech: $SPEAK/konnichiwa.mp4 (with sound), cues $SPEAK/konnichiwa.cues.json, shapes $SPEAK/mouth_shapes.png"

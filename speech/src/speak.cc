@@ -198,16 +198,15 @@ void DrawFace(cv::Mat& canvas, const landmarks::Shape& shape_px, const landmarks
     up[k] = f.ToMouth(shape_px[kUpper[k]]) + Eigen::Vector2d(0, seam - yu);
     low[k] = f.ToMouth(shape_px[kLower[k]]) + Eigen::Vector2d(0, seam - yl);
   }
+  for (size_t k = 0; k < 5; ++k) low[k].y() = std::max(low[k].y(), up[k].y());  // lips never cross
   std::vector<Eigen::Vector2d> inner = {f.ToMouth(shape_px[47])};
   for (size_t k = 0; k < 5; ++k) inner.push_back(up[k]);
   inner.push_back(f.ToMouth(shape_px[53]));
   for (size_t k = 5; k-- > 0;) inner.push_back(low[k]);
-  double area = 0;
-  for (size_t i = 0, j = inner.size() - 1; i < inner.size(); j = i++) {
-    area += inner[j].x() * inner[i].y() - inner[i].x() * inner[j].y();
-  }
-  bool open = std::abs(area) / 2 > 1.0;  // more than a square pixel between the lips
-  for (size_t k = 0; k < 5; ++k) open = open && low[k].y() >= up[k].y();
+  // Open when the lips part by more than half a pixel somewhere (facing points, at the seam).
+  double gap = 0;
+  for (size_t k = 0; k < 5; ++k) gap = std::max(gap, low[k].y() - up[k].y());
+  const bool open = gap > 0.5;
   if (open) {
     std::vector<cv::Point> poly;
     for (const auto& m : inner) poly.push_back(ToPoint(f.ToFace(m)));

@@ -1,11 +1,13 @@
 // Basic mouth shapes (paper 5.1) on generated faces with known mouths and on the real LFPW shapes.
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 #include <gtest/gtest.h>
 
 #include "expcap/base/error.h"
 #include "expcap/landmarks/formats.h"
+#include "expcap/normalize/canonical.h"
 #include "expcap/samples/synthetic.h"
 #include "expcap/speech/mouth.h"
 #include "test_support.h"
@@ -248,6 +250,67 @@ TEST(RealShapes, NoSpeechShapeBreaksTheLayoutOnRealFaces) {
   std::printf("%d faces, %d whose annotated mouth breaks the layout itself, %d shapes scaled to fit\n",
               faces, own_mouth_breaks, fitted);
   EXPECT_GT(faces, 700);
+}
+
+// Caricatures of the real faces at intensity k: every point's difference from the population mean,
+// in the normalisation triangle's canonical frame, multiplied by k (eq. 2 with every k_j = k and
+// all components kept), mapped back to the image. A stand-in for caricature::MakeCaricature.
+std::vector<Shape> Exaggerated(const std::vector<Shape>& faces, double k) {
+  std::vector<Shape> canonical;
+  Shape mean = Shape::Zero();
+  for (const Shape& f : faces) {
+    canonical.push_back(landmarks::Apply(normalize::TriangleCanonicalFromImage(f), f));
+    mean = mean + canonical.back() * (1.0 / static_cast<double>(faces.size()));
+  }
+  std::vector<Shape> out;
+  for (size_t i = 0; i < faces.size(); ++i) {
+    const Shape c = mean + (canonical[i] - mean) * k;
+    out.push_back(landmarks::Apply(landmarks::Inverse(normalize::TriangleCanonicalFromImage(faces[i])), c));
+  }
+  return out;
+}
+
+TEST(RealShapes, NoSpeechShapeBreaksTheLayoutOnRealFacesAsCaricaturesAt1To3x) {
+  EXPCAP_REQUIRE_SHARED_DATA("shapes/lfpw_train_68pt");
+  const std::vector<Shape> faces = LfpwShapes();
+  for (double k : {1.0, 1.5, 2.0, 2.5, 3.0}) {
+    const std::vector<Shape> caricatures = Exaggerated(faces, k);
+    // 5.1 (1): the population is the caricatures at the same intensity.
+    const MouthPopulation pop = MouthPopulationOf(caricatures, "LFPW exaggerated");
+    int spoken = 0, own_breaks = 0, fitted = 0, order_breaks = 0;
+    for (const Shape& face : caricatures) {
+      std::optional<MouthModel> built;
+      try {
+        if (MouthLayoutProblem(face).empty()) built.emplace(face, pop);
+      } catch (const Error&) {
+        // a mouth point far beyond the corners: a degenerate (profile) mouth, exaggerated
+      }
+      if (!built) {
+        ++own_breaks;  // the caricature itself breaks it (the caricature's constraints fix that)
+        continue;
+      }
+      ++spoken;
+      const MouthModel& model = *built;
+      for (Viseme v : kAllVisemes) {
+        ASSERT_EQ(MouthLayoutProblem(model.Shape(v)), "") << "k " << k << " " << VisemeName(v);
+        if (model.FitScale(v) < 1) ++fitted;
+      }
+      const Shape closed = model.Shape(Viseme::kClosed);
+      auto open = [&](Viseme v) { return MeasureOpening(model.Shape(v), closed); };
+      if (!(open(Viseme::kA) > open(Viseme::kE) && open(Viseme::kE) > open(Viseme::kO) &&
+            open(Viseme::kO) > open(Viseme::kI) && open(Viseme::kI) > open(Viseme::kU))) {
+        ++order_breaks;  // only where the fit to the face scaled a shape down
+      }
+    }
+    std::printf("k %.1f: population width/IOD %.3f +- %.3f, thickness/IOD %.3f +- %.3f; %d caricatures "
+                "spoken, %d break the layout themselves, %d of %d shapes scaled to fit, %d with the "
+                "opening order changed by the fit\n",
+                k, pop.width_mean, pop.width_std, pop.thickness_mean, pop.thickness_std, spoken, own_breaks,
+                fitted, 7 * spoken, order_breaks);
+    // Exaggerating the whole face (head pose included) breaks many faces at 2-3x; enough remain.
+    EXPECT_GT(spoken, 200) << k;
+    EXPECT_LE(order_breaks, fitted) << k;
+  }
 }
 
 }  // namespace
