@@ -292,7 +292,7 @@ void WriteMouthSheet(const MouthModel& model, const std::filesystem::path& path,
                 cv::LINE_AA);
   }
   std::vector<uchar> png;
-  Require(cv::imencode(".png", sheet, png), path.string() + ": cannot encode the sheet");
+  Require(cv::imencode(".png", sheet, png, {cv::IMWRITE_PNG_COMPRESSION, 9}), path.string() + ": cannot encode the sheet");
   WriteFileAtomically(path, std::string(png.begin(), png.end()));
 }
 
