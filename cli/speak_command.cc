@@ -95,7 +95,7 @@ void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
       speech::WriteCuesJson(u, args.cues, args.output);
     }
   }
-  if (!args.sheet.empty()) speech::WriteMouthSheet(model, args.sheet, "basic mouth shapes of " + args.face);
+  if (!args.sheet.empty()) speech::WriteMouthSheet(model, args.sheet, std::filesystem::path(args.face).filename().string());
   std::printf("said \"%s\" (%s): %zu morae, %.2f s, %zu frames at %s fps, timing from %s%s\n",
               speech::MoraeToKana(u.reading.morae).c_str(), speech::MoraeToRomaji(u.reading.morae).c_str(),
               u.reading.morae.size(), u.duration_s, u.frames.size(), FormatNumber(u.fps).c_str(),

@@ -14,7 +14,7 @@
 #include "expcap/base/error.h"
 #include "expcap/capture/video_writer.h"
 #include "expcap/landmarks/formats.h"
-#include "expcap/viz/draw_shape.h"
+#include "expcap/viz/face_drawing.h"
 
 namespace expcap::speech {
 
@@ -141,83 +141,88 @@ void WriteSpeechTrackCsv(const Utterance& u, const std::filesystem::path& path, 
 
 namespace {
 
-// Face units -> canvas pixels: the box around all shapes with an 8 % margin, scaled so that its
-// larger side is face_px; even canvas sizes (H.264 4:2:0).
-class Canvas {
- public:
-  Canvas(const std::vector<landmarks::Shape>& shapes, int face_px, int extra_bottom = 0) {
-    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-    for (const auto& s : shapes) {
-      for (int k = 0; k < landmarks::kNumPoints; ++k) {
-        x0 = std::min(x0, s[k].x()), x1 = std::max(x1, s[k].x());
-        y0 = std::min(y0, s[k].y()), y1 = std::max(y1, s[k].y());
-      }
-    }
-    const double margin = 0.08 * std::max(x1 - x0, y1 - y0) + 1e-9;
-    scale_ = face_px / std::max(x1 - x0 + 2 * margin, y1 - y0 + 2 * margin);
-    origin_ = {x0 - margin, y0 - margin};
-    width_ = 2 * ((static_cast<int>(std::ceil((x1 - x0 + 2 * margin) * scale_)) + 1) / 2);
-    height_ = 2 * ((static_cast<int>(std::ceil((y1 - y0 + 2 * margin) * scale_)) + extra_bottom + 1) / 2);
-  }
-  int width() const { return width_; }
-  int height() const { return height_; }
-  landmarks::Shape Map(const landmarks::Shape& s) const {
-    landmarks::Shape out;
-    for (int k = 0; k < landmarks::kNumPoints; ++k) out[k] = (s[k] - origin_) * scale_;
-    return out;
-  }
-
- private:
-  double scale_ = 1;
-  Eigen::Vector2d origin_{0, 0};
-  int width_ = 0, height_ = 0;
-};
-
-cv::Point ToPoint(const Eigen::Vector2d& p) {
-  return {static_cast<int>(std::lround(p.x() * 16)), static_cast<int>(std::lround(p.y() * 16))};
-}
-
-// One frame: the lips filled (outer contour), the opening between them dark, then the part
-// contours on top. The inner lips, which the scheme does not track, are placed for drawing only:
-// each outer lip point keeps the offset to the seam it had in the closed mouth (the seam dividing
-// facing upper and lower points in proportion to the fitted thicknesses T_up and T_low), so the
-// closed mouth shows no opening and an open one shows exactly the opening the model added.
-void DrawFace(cv::Mat& canvas, const landmarks::Shape& shape_px, const landmarks::Shape& closed_px,
-              const SpeechRenderOptions& render) {
+// The lips filled (outer contour) and the opening between them dark, painted under the drawing's
+// strokes: only pixels the line drawing left as background are coloured. The inner lips, which the
+// scheme does not track, are placed for painting only: each outer lip point keeps the offset to
+// the seam it had in the closed mouth (the seam dividing facing upper and lower points in
+// proportion to the fitted thicknesses T_up and T_low), so the closed mouth shows no opening and
+// an open one shows the opening the model added. Points in page pixels.
+void PaintMouth(cv::Mat& page, const landmarks::Shape& shape, const landmarks::Shape& closed) {
+  auto px = [](const Eigen::Vector2d& p) {
+    return cv::Point(static_cast<int>(std::lround(p.x() * 16)), static_cast<int>(std::lround(p.y() * 16)));
+  };
+  cv::Mat lips(page.size(), CV_8U, cv::Scalar(0)), opening(page.size(), CV_8U, cv::Scalar(0));
   std::vector<cv::Point> outer;
-  for (int k : landmarks::PartPoints(landmarks::Part::kMouth)) outer.push_back(ToPoint(shape_px[k]));
-  cv::fillPoly(canvas, std::vector<std::vector<cv::Point>>{outer}, cv::Scalar(150, 150, 225), cv::LINE_AA, 4);
-  const ClosedMouth c = FitClosedMouth(closed_px);
-  const MouthFrame cf = c.frame, f = MouthFrameOf(shape_px);
+  for (int k : landmarks::PartPoints(landmarks::Part::kMouth)) outer.push_back(px(shape[k]));
+  cv::fillPoly(lips, std::vector<std::vector<cv::Point>>{outer}, cv::Scalar(255), cv::LINE_8, 4);
+  const ClosedMouth c = FitClosedMouth(closed);
+  const MouthFrame cf = c.frame, f = MouthFrameOf(shape);
   const double share = c.thickness() > 0 ? c.upper_thickness / c.thickness() : 0.5;
   constexpr std::array<int, 5> kUpper = {48, 49, 50, 51, 52}, kLower = {58, 57, 56, 55, 54};
   std::array<Eigen::Vector2d, 5> up, low;
-  for (size_t k = 0; k < 5; ++k) {
-    const double yu = cf.ToMouth(closed_px[kUpper[k]]).y(), yl = cf.ToMouth(closed_px[kLower[k]]).y();
-    const double seam = yu + share * (yl - yu);
-    up[k] = f.ToMouth(shape_px[kUpper[k]]) + Eigen::Vector2d(0, seam - yu);
-    low[k] = f.ToMouth(shape_px[kLower[k]]) + Eigen::Vector2d(0, seam - yl);
-  }
-  for (size_t k = 0; k < 5; ++k) low[k].y() = std::max(low[k].y(), up[k].y());  // lips never cross
-  std::vector<Eigen::Vector2d> inner = {f.ToMouth(shape_px[47])};
-  for (size_t k = 0; k < 5; ++k) inner.push_back(up[k]);
-  inner.push_back(f.ToMouth(shape_px[53]));
-  for (size_t k = 5; k-- > 0;) inner.push_back(low[k]);
-  // Open when the lips part by more than half a pixel somewhere (facing points, at the seam).
   double gap = 0;
-  for (size_t k = 0; k < 5; ++k) gap = std::max(gap, low[k].y() - up[k].y());
-  const bool open = gap > 0.5;
-  if (open) {
-    std::vector<cv::Point> poly;
-    for (const auto& m : inner) poly.push_back(ToPoint(f.ToFace(m)));
-    cv::fillPoly(canvas, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(40, 30, 70), cv::LINE_AA, 4);
+  for (size_t k = 0; k < 5; ++k) {
+    const double yu = cf.ToMouth(closed[kUpper[k]]).y(), yl = cf.ToMouth(closed[kLower[k]]).y();
+    const double seam = yu + share * (yl - yu);
+    up[k] = f.ToMouth(shape[kUpper[k]]) + Eigen::Vector2d(0, seam - yu);
+    low[k] = f.ToMouth(shape[kLower[k]]) + Eigen::Vector2d(0, seam - yl);
+    low[k].y() = std::max(low[k].y(), up[k].y());  // lips never cross
+    gap = std::max(gap, low[k].y() - up[k].y());
   }
-  viz::DrawShapeOptions o;
-  o.points = render.show_points;
-  o.line_width = render.line_width;
-  o.point_radius = 1.5 * render.line_width;
-  o.colour = cv::Scalar(40, 40, 40);
-  viz::DrawShape(canvas, shape_px, o);
+  if (gap > 0.5) {  // the lips part by more than half a pixel somewhere
+    std::vector<cv::Point> inner = {px(shape[47])};
+    for (size_t k = 0; k < 5; ++k) inner.push_back(px(f.ToFace(up[k])));
+    inner.push_back(px(shape[53]));
+    for (size_t k = 5; k-- > 0;) inner.push_back(px(f.ToFace(low[k])));
+    cv::fillPoly(opening, std::vector<std::vector<cv::Point>>{inner}, cv::Scalar(255), cv::LINE_8, 4);
+  }
+  const cv::Vec3b lip_colour(150, 150, 225), dark(40, 30, 70);
+  for (int y = 0; y < page.rows; ++y) {
+    auto* row = page.ptr<cv::Vec3b>(y);
+    const uchar* l = lips.ptr<uchar>(y);
+    const uchar* o = opening.ptr<uchar>(y);
+    for (int x = 0; x < page.cols; ++x) {
+      if (l[x] == 0 && o[x] == 0) continue;
+      // Background or the strokes' antialiased edge: blend by how light the pixel is.
+      const double light = std::min({row[x][0], row[x][1], row[x][2]}) / 255.0;
+      const cv::Vec3b fill = o[x] != 0 ? dark : lip_colour;
+      for (int ch = 0; ch < 3; ++ch) {
+        row[x][ch] = cv::saturate_cast<uchar>(light * fill[ch] + (1 - light) * row[x][ch]);
+      }
+    }
+  }
+}
+
+viz::FaceDrawingOptions DrawingOptions(const SpeechRenderOptions& render, int px) {
+  viz::FaceDrawingOptions o;
+  o.width_px = px;
+  o.height_px = px;
+  o.stroke_scale = render.line_width / 2.0;
+  o.show_points = render.show_points;
+  return o;
+}
+
+// One frame: the line drawing (viz::RenderFaceDrawing, the page fixed once for the utterance so
+// the face does not jitter) with the mouth painted under its strokes.
+cv::Mat RenderFrame(const landmarks::Shape& shape, const landmarks::Shape& closed,
+                    const viz::FaceDrawingOptions& o, const landmarks::Affine2d& page_from_shape) {
+  viz::FaceDrawingExtras extras;
+  extras.page_from_shape = page_from_shape;
+  cv::Mat page = viz::RenderFaceDrawing(shape, o, extras);
+  PaintMouth(page, landmarks::Apply(page_from_shape, shape), landmarks::Apply(page_from_shape, closed));
+  return page;
+}
+
+// The closed face with the lowest point any frame's mouth reaches added below its chin, so the
+// fitted page holds every frame.
+landmarks::Shape PageReference(const landmarks::Shape& closed, const std::vector<landmarks::Shape>& frames) {
+  landmarks::Shape r = closed;
+  for (const auto& f : frames) {
+    for (int k : landmarks::PartPoints(landmarks::Part::kMouth)) {
+      if (f[k].y() > r[landmarks::kChin].y()) r[landmarks::kChin] = f[k];
+    }
+  }
+  return r;
 }
 
 }  // namespace
@@ -226,18 +231,16 @@ void WriteSpeechVideo(const Utterance& u, const std::filesystem::path& path, con
                       const ProgressFn& progress) {
   render.Check();
   Require(!u.frames.empty(), "nothing to render: no frames");
-  const Canvas canvas(u.frames, render.face_px);
-  const landmarks::Shape closed = canvas.Map(u.closed_mouth);
+  const viz::FaceDrawingOptions o = DrawingOptions(render, 2 * (render.face_px / 2));
+  const landmarks::Affine2d page_from_shape = viz::FitPageFromShape(PageReference(u.closed_mouth, u.frames), o);
   capture::VideoWriterOptions vo;
   vo.fps = u.fps;
   if (u.audio) vo.audio.sample_rate = u.audio->sample_rate;
-  auto writer = capture::VideoWriter::Open(path, canvas.width(), canvas.height(), vo);
+  auto writer = capture::VideoWriter::Open(path, o.width_px, o.height_px, vo);
   if (u.audio) writer->WriteAudio(u.audio->samples);
   const auto total = static_cast<int64_t>(u.frames.size());
   for (size_t i = 0; i < u.frames.size(); ++i) {
-    cv::Mat frame(canvas.height(), canvas.width(), CV_8UC3, cv::Scalar(255, 255, 255));
-    DrawFace(frame, canvas.Map(u.frames[i]), closed, render);
-    writer->Write(frame);
+    writer->Write(RenderFrame(u.frames[i], u.closed_mouth, o, page_from_shape));
     ReportProgress(progress, static_cast<int64_t>(i) + 1, total);
   }
   writer->Close();
@@ -247,53 +250,36 @@ void WriteMouthSheet(const MouthModel& model, const std::filesystem::path& path,
                      const SpeechRenderOptions& render) {
   render.Check();
   const std::vector<Viseme> shown = {Viseme::kClosed, Viseme::kA, Viseme::kI, Viseme::kU, Viseme::kE, Viseme::kO};
-  std::vector<landmarks::Shape> all = {model.face()};
-  for (Viseme v : shown) all.push_back(model.Shape(v));
-  const int panel_px = std::min(render.face_px, 360);
-  constexpr int kCaption = 44;
-  const Canvas canvas(all, panel_px, kCaption);
-  const landmarks::Shape closed = canvas.Map(model.Shape(Viseme::kClosed));
-  const int cols = 4, rows = 2, title_px = 34;
-  cv::Mat sheet(title_px + rows * canvas.height(), cols * canvas.width(), CV_8UC3, cv::Scalar(255, 255, 255));
-  cv::putText(sheet, title, {10, 24}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  std::vector<landmarks::Shape> shapes;
+  for (Viseme v : shown) shapes.push_back(model.Shape(v));
+  const landmarks::Shape closed = model.Shape(Viseme::kClosed);
+  const viz::FaceDrawingOptions o = DrawingOptions(render, 320);
+  const landmarks::Affine2d page_from_shape = viz::FitPageFromShape(PageReference(closed, shapes), o);
   const double w0 = model.closed().width;
-  auto panel = [&](int index, const landmarks::Shape& shape, const std::string& label, const std::string& caption) {
-    const cv::Rect r((index % cols) * canvas.width(), title_px + (index / cols) * canvas.height(), canvas.width(),
-                     canvas.height());
-    cv::Mat roi = sheet(r);
-    DrawFace(roi, canvas.Map(shape), closed, render);
-    cv::rectangle(sheet, r, cv::Scalar(200, 200, 200), 1);
-    cv::putText(roi, label, {8, 22}, cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 0, 160), 2, cv::LINE_AA);
-    cv::putText(roi, caption, {8, canvas.height() - 14}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(60, 60, 60), 1,
-                cv::LINE_AA);
+  std::vector<cv::Mat> frames = {RenderFrame(model.face(), closed, o, page_from_shape)};
+  char buf[200];
+  auto cls = [](const Membership& m) {
+    return m.small >= m.medium && m.small >= m.large ? "small" : m.large >= m.medium ? "large" : "medium";
   };
-  char buf[160];
-  std::snprintf(buf, sizeof buf, "W0 %.1f, T %.1f", w0, model.closed().thickness());
-  panel(0, model.face(), "(a) input", buf);
+  const Membership mw = model.width_membership(), mt = model.thickness_membership();
+  std::snprintf(buf, sizeof buf, "(a) input: width %s, lips %s", cls(mw),
+                std::string(cls(mt)) == "small" ? "thin" : std::string(cls(mt)) == "large" ? "thick" : "medium");
+  std::vector<std::string> labels = {buf};
   const char* letters = "bcdefg";
   for (size_t k = 0; k < shown.size(); ++k) {
-    const landmarks::Shape s = model.Shape(shown[k]);
-    std::snprintf(buf, sizeof buf, "open %.2f W0, width %.2f W0", MeasureOpening(s, model.face()) / w0,
-                  MeasureWidth(s) / w0);
-    panel(static_cast<int>(k) + 1, s, std::string("(") + letters[k] + ") " + std::string(VisemeName(shown[k])), buf);
+    frames.push_back(RenderFrame(shapes[k], closed, o, page_from_shape));
+    std::snprintf(buf, sizeof buf, "(%c) %s: open %.2f, width %.2f", letters[k],
+                  std::string(VisemeName(shown[k])).c_str(), MeasureOpening(shapes[k], model.face()) / w0,
+                  MeasureWidth(shapes[k]) / w0);
+    labels.push_back(buf);
   }
-  // The last panel: the classification (5.1 (1)-(2)).
-  const cv::Rect r(3 * canvas.width(), title_px + canvas.height(), canvas.width(), canvas.height());
-  cv::Mat info = sheet(r);
-  const Membership mw = model.width_membership(), mt = model.thickness_membership();
-  const std::vector<std::string> lines = {
-      "width mu (s,m,l):", [&] { std::snprintf(buf, sizeof buf, "  %.2f %.2f %.2f", mw.small, mw.medium, mw.large); return std::string(buf); }(),
-      "thickness mu (s,m,l):", [&] { std::snprintf(buf, sizeof buf, "  %.2f %.2f %.2f", mt.small, mt.medium, mt.large); return std::string(buf); }(),
-      [&] { std::snprintf(buf, sizeof buf, "F width %.2f", model.width_factor()); return std::string(buf); }(),
-      [&] { std::snprintf(buf, sizeof buf, "F opening %.2f", model.opening_factor()); return std::string(buf); }(),
-      [&] { std::snprintf(buf, sizeof buf, "F thickness %.2f", model.thickness_factor()); return std::string(buf); }()};
-  for (size_t k = 0; k < lines.size(); ++k) {
-    cv::putText(info, lines[k], {10, 30 + 26 * static_cast<int>(k)}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1,
-                cv::LINE_AA);
-  }
-  std::vector<uchar> png;
-  Require(cv::imencode(".png", sheet, png, {cv::IMWRITE_PNG_COMPRESSION, 9}), path.string() + ": cannot encode the sheet");
-  WriteFileAtomically(path, std::string(png.begin(), png.end()));
+  viz::ContactSheetOptions so;
+  so.columns = 4;
+  so.cell_width_px = 300;
+  std::snprintf(buf, sizeof buf, "%s (opening, width in W0; F width %.2f, opening %.2f, thickness %.2f)",
+                title.c_str(), model.width_factor(), model.opening_factor(), model.thickness_factor());
+  so.title = buf;
+  viz::WriteContactSheet(frames, labels, path, so);
 }
 
 }  // namespace expcap::speech
