@@ -13,17 +13,12 @@ find_path(EXPCAP_MECAB_IPADIC_DIR sys.dic
         /usr/lib/mecab/dic/ipadic-utf8 /usr/local/lib/mecab/dic/ipadic
   NO_DEFAULT_PATH REQUIRED)
 
-add_library(expcap_speech_mecab INTERFACE)
-target_link_libraries(expcap_speech_mecab INTERFACE ${EXPCAP_MECAB_LIBRARY})
-target_include_directories(expcap_speech_mecab SYSTEM INTERFACE ${EXPCAP_MECAB_INCLUDE})
-add_library(expcap_speech_espeak INTERFACE)
-target_link_libraries(expcap_speech_espeak INTERFACE ${EXPCAP_ESPEAK_NG_LIBRARY})
-target_include_directories(expcap_speech_espeak SYSTEM INTERFACE ${EXPCAP_ESPEAK_NG_INCLUDE})
-
 expcap_add_library(speech
   SRCS src/kana.cc src/text.cc src/mecab_reader.cc src/timing.cc src/mouth.cc src/population.cc src/synth.cc src/sequence.cc src/speak.cc
   PUBLIC_LINK expcap::base expcap::landmarks
-  PRIVATE_LINK expcap_speech_mecab expcap_speech_espeak expcap::capture expcap::viz expcap_opencv
+  PRIVATE_LINK ${EXPCAP_MECAB_LIBRARY} ${EXPCAP_ESPEAK_NG_LIBRARY} expcap::capture expcap::viz expcap_opencv
                nlohmann_json::nlohmann_json)
+# Library files, not targets, so that the installed export set needs nothing more.
+target_include_directories(expcap_speech SYSTEM PRIVATE ${EXPCAP_MECAB_INCLUDE} ${EXPCAP_ESPEAK_NG_INCLUDE})
 target_compile_definitions(expcap_speech PRIVATE
   EXPCAP_MECAB_IPADIC_DIR="${EXPCAP_MECAB_IPADIC_DIR}")
