@@ -25,5 +25,6 @@ void RegisterLandmarks(CLI::App& app, const GlobalFlags& flags);
 void RegisterTrack(CLI::App& app, const GlobalFlags& flags);
 void RegisterBatch(CLI::App& app, const GlobalFlags& flags);
 void RegisterShapeModel(CLI::App& app, const GlobalFlags& flags);  // shape_model_command.cc
+void RegisterSpeak(CLI::App& app, const GlobalFlags& flags);
 
 }  // namespace expcap::cli

@@ -51,6 +51,7 @@ int main(int argc, char** argv) {
   expcap::cli::RegisterTrack(app, flags);
   expcap::cli::RegisterBatch(app, flags);
   expcap::cli::RegisterShapeModel(app, flags);
+  expcap::cli::RegisterSpeak(app, flags);
 
   try {
     app.parse(argc, argv);
