@@ -1,5 +1,5 @@
 # animation tests (paper 6.3): motion scaled to the exaggeration, own motion reproduced,
-# extrapolation, head motion.
+# extrapolation, head motion, frames drawn and written.
 expcap_add_test(animation animation
-  SRCS motion_scaling_test.cc animate_test.cc frame_output_test.cc
+  SRCS motion_scaling_test.cc animate_test.cc frame_output_test.cc render_test.cc
   LINK expcap::animation expcap::samples expcap::capture)
