@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <string>
 
@@ -26,6 +27,21 @@ void AnimateOptions::Check() const {
   r.Check();
   Require(std::isfinite(head_motion) && head_motion >= 0 && head_motion <= 5,
           "animate options: head_motion must be in [0, 5], got " + std::to_string(head_motion));
+  adjust_options.Check();
+}
+
+std::string AdjustmentSummary::Describe(int frames) const {
+  char text[160];
+  if (frames_violating_before == 0) {
+    std::snprintf(text, sizeof(text), "no frame of %d needed adjusting", frames);
+  } else {
+    std::snprintf(text, sizeof(text), "%d of %d frames adjusted (largest move %.3f IOD), %s",
+                  frames_violating_before, frames, max_displacement_iod,
+                  frames_violating_after == 0
+                      ? "none left"
+                      : (std::to_string(frames_violating_after) + " still violating").c_str());
+  }
+  return text;
 }
 
 HeadMotion HeadMotionFromTrack(const landmarks::ShapeSequence& track, int neutral_index) {
@@ -220,6 +236,19 @@ Animation Animate(const averaging::Expression& expression, const Shape& referenc
       f.in_canonical = landmarks::Apply(pose, f.in_canonical);
       f.head_in_image = landmarks::Compose(
           out.image_from_canonical, landmarks::Compose(pose, caricature_canonical_from_image));
+    }
+    if (options.adjust) {
+      caricature::AdjustResult adjusted = caricature::Adjust(f.in_canonical, options.adjust_options);
+      f.violations_before = static_cast<int>(adjusted.before.size());
+      f.violations_after = static_cast<int>(adjusted.after.size());
+      f.adjustment_iod = adjusted.max_displacement_iod;
+      f.in_canonical = adjusted.shape;
+      AdjustmentSummary& sum = out.adjustments;
+      sum.frames_violating_before += f.violations_before > 0;
+      sum.frames_violating_after += f.violations_after > 0;
+      sum.violations_before += f.violations_before;
+      sum.violations_after += f.violations_after;
+      sum.max_displacement_iod = std::max(sum.max_displacement_iod, f.adjustment_iod);
     }
     f.in_image = landmarks::Apply(out.image_from_canonical, f.in_canonical);
     out.frames.push_back(std::move(f));

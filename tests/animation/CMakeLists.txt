@@ -2,4 +2,4 @@
 # extrapolation, head motion, frames drawn and written.
 expcap_add_test(animation animation
   SRCS motion_scaling_test.cc animate_test.cc frame_output_test.cc render_test.cc
-  LINK expcap::animation expcap::samples expcap::capture)
+  LINK expcap::animation expcap::caricature expcap::samples expcap::capture)

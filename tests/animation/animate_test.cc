@@ -9,6 +9,7 @@
 
 #include "expcap/averaging/retarget.h"
 #include "expcap/base/error.h"
+#include "expcap/caricature/constraints.h"
 #include "expcap/normalize/motion.h"
 #include "test_faces.h"
 
@@ -50,6 +51,7 @@ TEST(Animate, OnARealFaceBothRulesAreRetarget) {
     AnimateOptions o;
     o.scaling.rule = rule;
     o.scaling.gain = 1.7;
+    o.adjust = false;  // retarget has no constraints; the motion itself is what is compared
     o.extrapolation = 0.5;
     o.num_frames = 30;
     const Animation a = Animate(expression, face.in_image(), face.in_image(), o);
@@ -247,6 +249,43 @@ TEST(Animate, ExtrapolationContinuesPastTheApexAndHoldsTheHead) {
   const Shape expected =
       landmarks::Apply(apex_image_from_canonical, r.motion.neutral_in_canonical + last_d);
   EXPECT_LT(MaxDistance(a.frames.back().in_image, expected), 1e-6 * neutral.InterOcularDistance());
+}
+
+TEST(Animate, ExtremeExpressionOnAnExtremeCaricatureIsAdjustedNotBroken) {
+  // A mouth exaggerated to twice its width and 2.5 times its height, in surprise at gain 2.5
+  // extrapolated past the apex: the raw motion drives the lips into the chin and the nose.
+  const Placed face = PlacedFace(5, 50);
+  const Shape car = landmarks::Apply(face.image_from_canonical,
+                                     StretchPart(face.in_canonical, Part::kMouth, 2.0, 2.5));
+  const auto surprise = RampExpression(samples::Expression::kSurprise, 21, 10, face.in_canonical);
+  AnimateOptions o;
+  o.scaling.gain = 2.5;
+  o.extrapolation = 1.0;
+  o.adjust = false;
+  const Animation raw = Animate(surprise, face.in_image(), car, o);
+  o.adjust = true;
+  const Animation adjusted = Animate(surprise, face.in_image(), car, o);
+  ASSERT_EQ(raw.frames.size(), adjusted.frames.size());
+  int broken = 0;
+  for (size_t k = 0; k < raw.frames.size(); ++k) {
+    const bool violated = !caricature::CheckConstraints(raw.frames[k].in_image).empty();
+    broken += violated;
+    EXPECT_EQ(adjusted.frames[k].violations_before > 0, violated) << k;
+    EXPECT_TRUE(caricature::CheckConstraints(adjusted.frames[k].in_image).empty()) << k;
+    EXPECT_EQ(adjusted.frames[k].violations_after, 0) << k;
+    if (!violated) {  // a sound frame is left exactly as it was
+      EXPECT_EQ(MaxDistance(adjusted.frames[k].in_image, raw.frames[k].in_image), 0.0) << k;
+    }
+  }
+  EXPECT_GE(broken, 5);  // the case does break frames, so the adjustment had work to do
+  EXPECT_EQ(adjusted.adjustments.frames_violating_before, broken);
+  EXPECT_EQ(adjusted.adjustments.frames_violating_after, 0);
+  EXPECT_GT(adjusted.adjustments.max_displacement_iod, 0.0);
+  // Adjusted, not flattened: the apex still shows the open mouth (lip top to bottom at least
+  // 1.5 times the caricature's closed mouth).
+  const auto m = static_cast<size_t>(Part::kMouth);
+  const auto open = MeasureParts(adjusted.frames[10].in_canonical)[m].height;
+  EXPECT_GT(open, 1.5 * MeasureParts(adjusted.caricature_in_canonical)[m].height);
 }
 
 TEST(Animate, RefusesWhatItCannotDo) {

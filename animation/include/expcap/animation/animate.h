@@ -17,6 +17,7 @@
 #include "expcap/animation/motion_scaling.h"
 #include "expcap/averaging/expression.h"
 #include "expcap/base/progress.h"
+#include "expcap/caricature/constraints.h"
 #include "expcap/landmarks/shape.h"
 #include "expcap/normalize/motion.h"
 
@@ -60,6 +61,12 @@ struct AnimateOptions {
   // a HeadMotion with as many frames as the expression. Head scale (distance to the camera) is
   // not carried over. Range [0, 5].
   double head_motion = 0.0;
+  // Every frame kept within the caricature constraints (paper 5.1: the mouth between the nose
+  // and the chin, the lips inside the jaw; 3.3: no crossing contours): a frame that breaks one
+  // gets the smallest adjustment that meets them all (caricature::Adjust), a sound frame is left
+  // bit for bit. Off only to study the raw motion.
+  bool adjust = true;
+  caricature::AdjustOptions adjust_options;
   void Check() const;  // throws expcap::Error naming the bad field
 };
 
@@ -70,6 +77,22 @@ struct AnimationFrame {
   // The frame's head motion as a map of the caricature's image coordinates (identity without
   // head motion): what rigid layers drawn with the face, such as the hair, go through.
   landmarks::Affine2d head_in_image = landmarks::IdentityAffine();
+  // The constraints: violations before and after the adjustment, and how far it moved a point
+  // (fraction of the frame's inter-ocular distance; 0 for a sound frame).
+  int violations_before = 0;
+  int violations_after = 0;
+  double adjustment_iod = 0.0;
+};
+
+// Over all frames of an animation.
+struct AdjustmentSummary {
+  int frames_violating_before = 0;  // frames with at least one violation before adjustment
+  int frames_violating_after = 0;   // ... after it (0 unless an adjustment failed)
+  int violations_before = 0;        // violations, summed over frames
+  int violations_after = 0;
+  double max_displacement_iod = 0.0;  // largest point move of any adjustment
+  // "4 of 30 frames adjusted (largest move 0.021 IOD), none left" or similar.
+  std::string Describe(int frames) const;
 };
 
 struct Animation {
@@ -78,6 +101,7 @@ struct Animation {
   PartScales scales;                      // the per-part factors applied (gain included)
   landmarks::Shape caricature_in_canonical;  // the neutral caricature, its own canonical frame
   landmarks::Affine2d image_from_canonical = landmarks::IdentityAffine();  // of the caricature
+  AdjustmentSummary adjustments;
   // The frames as a track in the caricature's image coordinates (every frame successful),
   // timestamps k / fps; `source` and `generator` for its metadata.
   landmarks::ShapeSequence ToSequence(const std::string& source,
@@ -89,7 +113,8 @@ struct Animation {
 // face). Frame k in the caricature's canonical frame:
 //     q_k = caricature_neutral + ScaleDisplacement(d_k, scales)
 // then the head motion (rotation by head_motion * roll about the canonical origin, plus
-// head_motion * translation), then mapped into the image. d_k: the expression's displacements
+// head_motion * translation), then the constraint adjustment (options.adjust), then mapped into
+// the image. d_k: the expression's displacements
 // after extrapolation and resampling. `head` may be null unless options.head_motion > 0.
 // Throws expcap::Error on bad options, a face that cannot be normalised, or head motion whose
 // frame count differs from the expression's. progress: frames done of the total.
