@@ -25,6 +25,7 @@ endif()
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(ExpcapHelpers)
 include(GNUInstallDirs)  # install layout (cmake/ExpcapInstall.cmake)
+include(ExpcapHardening)  # EXPCAP_SANITIZE, EXPCAP_BUILD_FUZZ (issue 12)
 
 # Dependencies: Debian packages only, as imported targets (see README, "Dependencies").
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video calib3d)
@@ -66,6 +67,7 @@ foreach(dir viz tracking normalize averaging library caricature animation speech
 endforeach()
 add_subdirectory(cli)
 include(ExpcapInstall)  # cmake --install, find_package(expcap), make package (issue 11)
+add_subdirectory(fuzz)  # the readers of the fuzz targets; the fuzzers need EXPCAP_BUILD_FUZZ
 if(EXPCAP_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

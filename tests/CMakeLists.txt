@@ -11,7 +11,7 @@ target_compile_definitions(expcap_test_support PRIVATE
   EXPCAP_BIN_DEFAULT="${CMAKE_BINARY_DIR}/cli/expcap")
 include(GoogleTest)
 
-foreach(dir base landmarks capture viz samples tracking normalize averaging library caricature animation speech batch cli)
+foreach(dir base landmarks capture viz samples tracking normalize averaging library caricature animation speech batch cli fuzz)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt")
     add_subdirectory(${dir})
   endif()

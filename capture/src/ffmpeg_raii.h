@@ -12,6 +12,7 @@ extern "C" {
 #include <libswscale/swscale.h>
 }
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -56,6 +57,22 @@ struct SwsContextDeleter {
   void operator()(SwsContext* ctx) const { sws_freeContext(ctx); }
 };
 using SwsContextPtr = std::unique_ptr<SwsContext, SwsContextDeleter>;
+
+// A custom AVIOContext and the buffer it currently holds (which FFmpeg may have replaced).
+struct AvioContextDeleter {
+  void operator()(AVIOContext* io) const;
+};
+using AvioContextPtr = std::unique_ptr<AVIOContext, AvioContextDeleter>;
+
+// A whole container in memory, read through `io` (VideoReader::OpenBuffer). Seekable, size known.
+struct MemoryInput {
+  explicit MemoryInput(std::string data) : bytes(std::move(data)) {}
+  std::string bytes;
+  int64_t position = 0;
+  AvioContextPtr io;  // opaque = this
+};
+// nullptr when out of memory.
+AvioContextPtr MakeMemoryIo(MemoryInput* input);
 
 struct DictionaryDeleter {
   void operator()(AVDictionary* dict) const { av_dict_free(&dict); }

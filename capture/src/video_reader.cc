@@ -14,6 +14,7 @@ extern "C" {
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <mutex>
 #include <optional>
 #include <system_error>
@@ -27,6 +28,56 @@ namespace ffmpeg {
 void QuietLogging() {
   static std::once_flag once;
   std::call_once(once, [] { av_log_set_level(AV_LOG_QUIET); });
+}
+
+namespace {
+
+int ReadMemory(void* opaque, uint8_t* buffer, int size) {
+  auto* in = static_cast<MemoryInput*>(opaque);
+  const int64_t total = static_cast<int64_t>(in->bytes.size());
+  if (in->position >= total) return AVERROR_EOF;
+  const int n = static_cast<int>(std::min<int64_t>(size, total - in->position));
+  std::memcpy(buffer, in->bytes.data() + in->position, static_cast<size_t>(n));
+  in->position += n;
+  return n;
+}
+
+int64_t SeekMemory(void* opaque, int64_t offset, int whence) {
+  auto* in = static_cast<MemoryInput*>(opaque);
+  const int64_t total = static_cast<int64_t>(in->bytes.size());
+  if ((whence & AVSEEK_SIZE) != 0) return total;
+  int64_t base = 0;
+  switch (whence & ~AVSEEK_FORCE) {
+    case SEEK_SET: base = 0; break;
+    case SEEK_CUR: base = in->position; break;
+    case SEEK_END: base = total; break;
+    default: return AVERROR(EINVAL);
+  }
+  // Overflow-safe: offsets come from the (possibly damaged) container.
+  if ((offset > 0 && base > INT64_MAX - offset) || base + offset < 0) return AVERROR(EINVAL);
+  in->position = base + offset;  // past the end is allowed; reads there return EOF
+  return in->position;
+}
+
+}  // namespace
+
+void AvioContextDeleter::operator()(AVIOContext* io) const {
+  if (io == nullptr) return;
+  av_freep(&io->buffer);  // the buffer may have been reallocated by FFmpeg: free the current one
+  avio_context_free(&io);
+}
+
+AvioContextPtr MakeMemoryIo(MemoryInput* input) {
+  constexpr int kBufferSize = 1 << 16;
+  auto* buffer = static_cast<unsigned char*>(av_malloc(kBufferSize));
+  if (buffer == nullptr) return nullptr;
+  AVIOContext* io =
+      avio_alloc_context(buffer, kBufferSize, 0, input, &ReadMemory, nullptr, &SeekMemory);
+  if (io == nullptr) {
+    av_free(buffer);
+    return nullptr;
+  }
+  return AvioContextPtr(io);
 }
 
 }  // namespace ffmpeg
@@ -128,11 +179,14 @@ cv::Mat Orient(cv::Mat stored, Orientation op) {
 
 void VideoReaderOptions::Check() const {
   Require(threads >= 0, "video reader: threads must be >= 0, got " + std::to_string(threads));
+  Require(max_frame_pixels > 0, "video reader: max_frame_pixels must be > 0, got " +
+                                    std::to_string(max_frame_pixels));
 }
 
 class VideoReader::Impl {
  public:
   Impl(const std::filesystem::path& path, const VideoReaderOptions& options);
+  Impl(std::string bytes, const std::string& name, const VideoReaderOptions& options);
 
   bool Read(Frame* frame);
   void SeekTo(double t_s);
@@ -141,6 +195,8 @@ class VideoReader::Impl {
   int64_t corrupt_packets = 0;
 
  private:
+  // After format_ is open: picks the video stream, opens its decoder, fills info.
+  void OpenStream(const VideoReaderOptions& options);
   // Decodes the next frame into frame_ (no conversion). False at the end of the stream.
   bool DecodeNext();
   // Timestamp of frame_ in seconds from the stream start.
@@ -154,11 +210,21 @@ class VideoReader::Impl {
   void CheckReachedTheEnd();
   // Converts frame_ to 8-bit BGR, turned upright when autorotating.
   cv::Mat ConvertToBgr();
+  // Throws for a frame larger than the options allow (a damaged header's claim, usually).
+  void CheckFrameSize(int width, int height) const {
+    if (static_cast<int64_t>(width) * height > max_frame_pixels_) {
+      Fail("frame size " + std::to_string(width) + "x" + std::to_string(height) +
+           " is larger than the reader's limit of " + std::to_string(max_frame_pixels_) +
+           " pixels (damaged header?)");
+    }
+  }
   [[noreturn]] void Fail(const std::string& what) const {
     throw Error("cannot read video " + path_.string() + ": " + what);
   }
 
   std::filesystem::path path_;
+  // OpenBuffer's bytes and their AVIOContext: declared before format_ so that they outlive it.
+  std::unique_ptr<ffmpeg::MemoryInput> memory_;
   ffmpeg::InputFormatContextPtr format_;
   ffmpeg::CodecContextPtr decoder_;
   ffmpeg::PacketPtr packet_;
@@ -168,6 +234,7 @@ class VideoReader::Impl {
   int sws_width_ = 0, sws_height_ = 0, sws_format_ = -1, sws_colorspace_ = -1, sws_range_ = -1;
   AVStream* stream_ = nullptr;  // owned by format_
   int stream_index_ = -1;
+  int64_t max_frame_pixels_ = 0;  // VideoReaderOptions::max_frame_pixels
   int64_t start_pts_ = 0;   // stream start time, stream time base
   bool draining_ = false;   // null packet sent: only buffered frames remain
   bool finished_ = false;   // decoder returned AVERROR_EOF
@@ -195,8 +262,37 @@ VideoReader::Impl::Impl(const std::filesystem::path& path, const VideoReaderOpti
   // On failure avformat_open_input frees the context itself; own it only on success.
   if (rc < 0) Fail("not a video FFmpeg can open (" + ffmpeg::ErrorText(rc) + ")");
   format_.reset(raw_format);
+  OpenStream(options);
+}
 
-  rc = avformat_find_stream_info(format_.get(), nullptr);
+VideoReader::Impl::Impl(std::string bytes, const std::string& name,
+                        const VideoReaderOptions& options)
+    : path_(name), memory_(std::make_unique<ffmpeg::MemoryInput>(std::move(bytes))) {
+  options.Check();
+  ffmpeg::QuietLogging();
+  if (memory_->bytes.empty()) Fail("file is empty (0 bytes)");
+  memory_->io = ffmpeg::MakeMemoryIo(memory_.get());
+  if (!memory_->io) Fail("out of memory allocating the input buffer");
+  AVFormatContext* raw_format = avformat_alloc_context();
+  if (raw_format == nullptr) Fail("out of memory");
+  raw_format->pb = memory_->io.get();
+  raw_format->flags |= AVFMT_FLAG_CUSTOM_IO;  // avformat_close_input leaves pb to memory_
+  int rc = avformat_open_input(&raw_format, nullptr, nullptr, nullptr);
+  // On failure avformat_open_input frees the context (not the custom pb) itself.
+  if (rc < 0) Fail("not a video FFmpeg can open (" + ffmpeg::ErrorText(rc) + ")");
+  format_.reset(raw_format);
+  OpenStream(options);
+}
+
+void VideoReader::Impl::OpenStream(const VideoReaderOptions& options) {
+  max_frame_pixels_ = options.max_frame_pixels;
+  // Before avformat_find_stream_info, whose trial decoding would already allocate frames of the
+  // size the container claims.
+  for (unsigned i = 0; i < format_->nb_streams; ++i) {
+    const AVCodecParameters* p = format_->streams[i]->codecpar;
+    if (p->codec_type == AVMEDIA_TYPE_VIDEO) CheckFrameSize(p->width, p->height);
+  }
+  int rc = avformat_find_stream_info(format_.get(), nullptr);
   if (rc < 0) Fail("cannot read stream information (" + ffmpeg::ErrorText(rc) + ")");
 
   const AVCodec* codec = nullptr;
@@ -210,6 +306,7 @@ VideoReader::Impl::Impl(const std::filesystem::path& path, const VideoReaderOpti
   stream_ = format_->streams[stream_index_];
   const AVCodecParameters* par = stream_->codecpar;
   if (par->width <= 0 || par->height <= 0) Fail("video stream has no frame size");
+  CheckFrameSize(par->width, par->height);
 
   // Truncation check for containers with an index (MP4/MOV with the index at the front, MKV
   // cues): an index entry past the end of the file means bytes are missing.
@@ -232,6 +329,8 @@ VideoReader::Impl::Impl(const std::filesystem::path& path, const VideoReaderOpti
   decoder_->thread_count = options.threads;
   decoder_->thread_type = FF_THREAD_FRAME | FF_THREAD_SLICE;
   decoder_->pkt_timebase = stream_->time_base;
+  // FFmpeg's own check at frame allocation, for sizes that change in the middle of the stream.
+  decoder_->max_pixels = max_frame_pixels_;
   rc = avcodec_open2(decoder_.get(), codec, nullptr);
   if (rc < 0)
     Fail("cannot open the " + std::string(codec->name) + " decoder (" + ffmpeg::ErrorText(rc) +
@@ -246,7 +345,7 @@ VideoReader::Impl::Impl(const std::filesystem::path& path, const VideoReaderOpti
 
   start_pts_ = stream_->start_time != AV_NOPTS_VALUE ? stream_->start_time : 0;
 
-  info.path = path.string();
+  info.path = path_.string();
   info.width = par->width;
   info.height = par->height;
   const AVRational rate = av_guess_frame_rate(format_.get(), stream_, nullptr);
@@ -360,6 +459,7 @@ double VideoReader::Impl::FrameTimestamp() {
 cv::Mat VideoReader::Impl::ConvertToBgr() {
   const int w = frame_->width, h = frame_->height, fmt = frame_->format;
   const int colorspace = frame_->colorspace, range = frame_->color_range;
+  CheckFrameSize(w, h);
   if (!sws_ || w != sws_width_ || h != sws_height_ || fmt != sws_format_ ||
       colorspace != sws_colorspace_ || range != sws_range_) {
     SwsContext* raw = sws_getContext(w, h, static_cast<AVPixelFormat>(fmt), w, h, AV_PIX_FMT_BGR24,
@@ -466,6 +566,12 @@ void VideoReader::Impl::SeekTo(double t_s) {
 std::unique_ptr<VideoReader> VideoReader::Open(const std::filesystem::path& path,
                                                const VideoReaderOptions& options) {
   return std::unique_ptr<VideoReader>(new VideoReader(std::make_unique<Impl>(path, options)));
+}
+
+std::unique_ptr<VideoReader> VideoReader::OpenBuffer(std::string bytes, const std::string& name,
+                                                     const VideoReaderOptions& options) {
+  return std::unique_ptr<VideoReader>(
+      new VideoReader(std::make_unique<Impl>(std::move(bytes), name, options)));
 }
 
 VideoReader::VideoReader(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}

@@ -23,3 +23,8 @@ expcap_add_test(cli autorotate SRCS autorotate_cli_test.cc
   LINK expcap::capture expcap::landmarks expcap::samples expcap_opencv nlohmann_json::nlohmann_json)
 add_dependencies(cli_autorotate expcap)
 target_compile_definitions(cli_autorotate PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")
+# issue 12: the damaged-video corpus through every command that reads video
+expcap_add_test(cli damaged_video SRCS damaged_video_cli_test.cc
+  LINK expcap::capture expcap::landmarks expcap_opencv nlohmann_json::nlohmann_json)
+add_dependencies(cli_damaged_video expcap)
+target_compile_definitions(cli_damaged_video PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")

@@ -58,6 +58,13 @@ CommandResult RunCommand(const std::string& command_line) {
   };
   r.out = slurp(out_path);
   r.err = slurp(err_path);
+  // In the sanitizer build (scripts/sanitize.sh) a finding in a program a test runs must fail the
+  // test even when the test expected the program to fail.
+  if (r.err.find("ERROR: AddressSanitizer") != std::string::npos ||
+      r.err.find("ERROR: LeakSanitizer") != std::string::npos ||
+      r.err.find(": runtime error: ") != std::string::npos) {
+    ADD_FAILURE() << "sanitizer report from: " << command_line << "\n" << r.err;
+  }
   return r;
 }
 

@@ -2,8 +2,10 @@
 // this one: the implementation lives behind a pointer in capture/src/.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <string>
 
 #include "expcap/capture/frame_source.h"
 
@@ -16,6 +18,10 @@ struct VideoReaderOptions {
   // of 90 degrees (with the matrix's mirroring) are applied exactly; another angle is refused
   // (an Error suggesting --no-autorotate). false: frames as stored.
   bool autorotate = true;
+  // Largest frame (width x height, pixels) opened or decoded; a larger one is an Error. A damaged
+  // header can claim any size, and decoding one frame costs about 4.5 bytes a pixel (decoder
+  // planes and the BGR copy): the default, 8192 x 8192, bounds that near 300 MB.
+  int64_t max_frame_pixels = int64_t{8192} * 8192;
   void Check() const;
 };
 
@@ -25,6 +31,11 @@ class VideoReader : public FrameSource {
   // naming the file for: missing, empty, not a video, no decodable video stream.
   static std::unique_ptr<VideoReader> Open(const std::filesystem::path& path,
                                            const VideoReaderOptions& options = {});
+  // The same from a whole container held in memory (read through a custom AVIOContext, seekable):
+  // the fuzz target of the video reader and tests of damaged files. `name` stands for the path in
+  // errors and info().path. Throws as Open().
+  static std::unique_ptr<VideoReader> OpenBuffer(std::string bytes, const std::string& name,
+                                                 const VideoReaderOptions& options = {});
   ~VideoReader() override;
 
   // Frames in presentation order, timestamps from best_effort_timestamp * time_base (seconds,

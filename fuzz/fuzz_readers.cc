@@ -1,0 +1,164 @@
+#include "fuzz_readers.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+#include "expcap/averaging/expression.h"
+#include "expcap/capture/video_reader.h"
+#include "expcap/landmarks/formats.h"
+#include "expcap/library/exchange.h"
+#include "expcap/normalize/motion.h"
+#include "fuzz_input.h"
+
+namespace expcap::fuzz {
+namespace {
+
+using landmarks::Shape;
+using landmarks::ShapeSequence;
+
+[[noreturn]] void Broken(const char* what) {
+  std::fprintf(stderr, "accepted input breaks a reader's promise: %s\n", what);
+  std::abort();
+}
+
+bool SameDouble(double a, double b) { return (std::isnan(a) && std::isnan(b)) || a == b; }
+
+void CheckSameShape(const Shape& a, const Shape& b) {
+  for (size_t p = 0; p < a.points.size(); ++p) {
+    if (!SameDouble(a.points[p].x(), b.points[p].x()) ||
+        !SameDouble(a.points[p].y(), b.points[p].y()))
+      Broken("points changed by a write/read round trip");
+  }
+}
+
+void CheckSameSequence(const ShapeSequence& a, const ShapeSequence& b) {
+  if (a.frames.size() != b.frames.size()) Broken("frame count changed by a round trip");
+  for (size_t i = 0; i < a.frames.size(); ++i) {
+    const auto& fa = a.frames[i];
+    const auto& fb = b.frames[i];
+    if (fa.frame_index != fb.frame_index || fa.success != fb.success)
+      Broken("frame index or success changed by a round trip");
+    if (!SameDouble(fa.timestamp_s, fb.timestamp_s) || !SameDouble(fa.confidence, fb.confidence))
+      Broken("timestamp or confidence changed by a round trip");
+    CheckSameShape(fa.shape, fb.shape);
+    if (fa.point_confidence.size() != fb.point_confidence.size())
+      Broken("point confidence changed by a round trip");
+    if (fa.stabilized_from_image.has_value() != fb.stabilized_from_image.has_value())
+      Broken("stabilized_from_image changed by a round trip");
+  }
+}
+
+std::string Text(const uint8_t* data, size_t size) {
+  return std::string(reinterpret_cast<const char*>(data), size);
+}
+
+// Track CSV; the same reader sees the image landmarks CSV of `expcap landmarks` (it must refuse
+// it: expcap has no reader of that format, which is output only).
+void TrackCsv(const uint8_t* data, size_t size) {
+  const auto path = WriteInput(data, size, "input.csv");
+  const ShapeSequence s = landmarks::ReadTrackCsv(path);
+  const auto out = ScratchDir() / "written.csv";
+  landmarks::WriteTrackCsv(s, out);
+  CheckSameSequence(s, landmarks::ReadTrackCsv(out));
+  ExpectResultOrError([&] { landmarks::ReadFirstShape(path); });
+}
+
+void ShapesJson(const uint8_t* data, size_t size) {
+  const auto path = WriteInput(data, size, "input.json");
+  const ShapeSequence s = landmarks::ReadSequenceJson(path);
+  const auto out = ScratchDir() / "written.json";
+  landmarks::WriteSequenceJson(s, out);
+  CheckSameSequence(s, landmarks::ReadSequenceJson(out));
+  ExpectResultOrError([&] { landmarks::ReadFirstShape(path); });
+}
+
+void Pts(const uint8_t* data, size_t size) {
+  const auto path = WriteInput(data, size, "input.pts");
+  ExpectResultOrError([&] { landmarks::ReadPtsRaw(path); });
+  const Shape shape = landmarks::ReadPts(path);
+  const auto out = ScratchDir() / "written.pts";
+  landmarks::WritePts(shape, out);
+  CheckSameShape(shape, landmarks::ReadPts(out));
+}
+
+void MotionJson(const uint8_t* data, size_t size) {
+  const normalize::Motion m = normalize::MotionFromJsonText(Text(data, size), "input.json");
+  const std::string again = normalize::MotionToJsonText(m);
+  if (normalize::MotionToJsonText(normalize::MotionFromJsonText(again, "written.json")) != again)
+    Broken("motion JSON text not stable under a round trip");
+}
+
+void ExpressionJson(const uint8_t* data, size_t size) {
+  const averaging::Expression e = averaging::ExpressionFromJsonText(Text(data, size), "input.json");
+  const std::string again = averaging::ExpressionToJsonText(e);
+  if (averaging::ExpressionToJsonText(averaging::ExpressionFromJsonText(again, "written.json")) !=
+      again)
+    Broken("expression JSON text not stable under a round trip");
+}
+
+void LibraryJson(const uint8_t* data, size_t size) {
+  const library::LibraryContent c = library::ContentFromJsonText(Text(data, size), "input.json");
+  const std::string again = library::ContentToJsonText(c);
+  if (library::ContentToJsonText(library::ContentFromJsonText(again, "written.json")) != again)
+    Broken("library JSON text not stable under a round trip");
+}
+
+// The CSV folder: the input split at separator lines into the seven files, in this order;
+// missing parts are missing files.
+void LibraryCsv(const uint8_t* data, size_t size) {
+  static const char* const kFiles[] = {"library.csv",      "people.csv",         "entries.csv",
+                                       "entry_frames.csv", "averages.csv",       "average_frames.csv",
+                                       "average_members.csv"};
+  const auto dir = ScratchDir() / "library_csv";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::vector<std::string> parts = SplitFiles(data, size);
+  for (size_t i = 0; i < parts.size() && i < std::size(kFiles); ++i) {
+    std::ofstream(dir / kFiles[i], std::ios::binary) << parts[i];
+  }
+  library::ImportContent(dir);
+}
+
+// A container in memory (VideoReader::OpenBuffer): open, read every frame (at most 64, so that
+// one input stays fast), seek back to the second frame's time and read once more.
+void Video(const uint8_t* data, size_t size) {
+  constexpr int kMaxFrames = 64;
+  capture::VideoReaderOptions options;
+  options.threads = 1;  // deterministic, and the fuzzer's process stays single-threaded
+  auto reader = capture::VideoReader::OpenBuffer(Text(data, size), "input", options);
+  capture::Frame frame;
+  double second_s = -1;
+  for (int i = 0; i < kMaxFrames && reader->Read(&frame); ++i) {
+    if (frame.bgr.empty() || frame.bgr.type() != CV_8UC3) Broken("empty or non-BGR frame");
+    if (i == 1) second_s = frame.timestamp_s;
+  }
+  if (second_s >= 0) {
+    reader->SeekTo(second_s);
+    reader->Read(&frame);
+  }
+}
+
+}  // namespace
+
+const std::vector<ReaderTarget>& ReaderTargets() {
+  static const std::vector<ReaderTarget> targets = {
+      {"track_csv", &TrackCsv},        {"shapes_json", &ShapesJson},
+      {"pts", &Pts},                   {"motion_json", &MotionJson},
+      {"expression_json", &ExpressionJson}, {"library_json", &LibraryJson},
+      {"library_csv", &LibraryCsv},    {"video", &Video},
+  };
+  return targets;
+}
+
+const ReaderTarget& FindReaderTarget(std::string_view name) {
+  for (const auto& t : ReaderTargets()) {
+    if (t.name == name) return t;
+  }
+  std::fprintf(stderr, "no fuzz target '%.*s'\n", static_cast<int>(name.size()), name.data());
+  std::abort();
+}
+
+}  // namespace expcap::fuzz
