@@ -7,6 +7,7 @@
 #include <string>
 
 #include "expcap/averaging/expression.h"
+#include "expcap/batch/manifest.h"
 #include "expcap/capture/video_reader.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/library/exchange.h"
@@ -141,6 +142,14 @@ void Video(const uint8_t* data, size_t size) {
   }
 }
 
+// The batch manifest (batch/src/manifest.cc), and the --shard text of its first line.
+void BatchManifest(const uint8_t* data, size_t size) {
+  const auto path = WriteInput(data, size, "manifest.csv");
+  const std::string text = Text(data, size);
+  ExpectResultOrError([&] { batch::ParseShard(text.substr(0, text.find('\n'))); });
+  batch::ReadManifest(path);
+}
+
 }  // namespace
 
 const std::vector<ReaderTarget>& ReaderTargets() {
@@ -149,6 +158,7 @@ const std::vector<ReaderTarget>& ReaderTargets() {
       {"pts", &Pts},                   {"motion_json", &MotionJson},
       {"expression_json", &ExpressionJson}, {"library_json", &LibraryJson},
       {"library_csv", &LibraryCsv},    {"video", &Video},
+      {"batch_manifest", &BatchManifest},
   };
   return targets;
 }

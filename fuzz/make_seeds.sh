@@ -11,7 +11,7 @@ BIN=$1
 OUT=$2
 W=$OUT/.work
 rm -rf "$OUT"
-mkdir -p "$W" "$OUT"/{track_csv,shapes_json,pts,motion_json,expression_json,library_json,library_csv,video}
+mkdir -p "$W" "$OUT"/{track_csv,shapes_json,pts,motion_json,expression_json,library_json,library_csv,video,batch_manifest}
 x() { "$BIN" -q "$@" > /dev/null; }
 small=(--width 80 --height 80 --iod 20)
 x synth -o "$W/clip" --people 2 --expressions happiness --frames 8 "${small[@]}" --seed 1
@@ -49,6 +49,16 @@ for f in library people entries entry_frames averages average_frames average_mem
   cat "$W/libcsv/$f.csv"
   [ "$f" = average_members ] || echo "--expcap-fuzz-next-file--"
 done > "$OUT/library_csv/library.txt"
+
+# A batch manifest over the clips (the format README and batch/README.md describe).
+{
+  echo "video,person,expression,init,neutral,frames,tracker_options"
+  echo "clip/p00_happiness.mp4,p00,happiness,clip/p00_happiness.truth.csv,first,2:6,--refit-every 0"
+  echo "# a comment line"
+  echo "\"short/p01_surprise.mp4\",p01,surprise,,auto,,"
+} > "$OUT/batch_manifest/manifest.csv"
+printf '0/2\nvideo,person,expression\nclip/p01_happiness.mp4,p01,happiness\n' \
+  > "$OUT/batch_manifest/shard.csv"
 
 v=$OUT/video
 cp "$clip.mp4" "$v/synth.mp4"

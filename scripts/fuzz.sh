@@ -32,7 +32,8 @@ while [ $# -gt 0 ]; do
   esac
 done
 JOBS=${JOBS:-$(nproc)}
-TARGETS=(track_csv shapes_json pts motion_json expression_json library_json library_csv video)
+TARGETS=(track_csv shapes_json pts motion_json expression_json library_json library_csv video
+         batch_manifest)
 if [ -n "$ONLY" ]; then IFS=, read -r -a TARGETS <<< "$ONLY"; fi
 
 # --- build -------------------------------------------------------------------------------------

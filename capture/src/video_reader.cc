@@ -368,7 +368,7 @@ void VideoReader::Impl::OpenStream(const VideoReaderOptions& options) {
     if (std::isfinite(angle)) info.rotation_deg = angle + 0.0;
     if (options.autorotate) {
       const OrientationChoice c =
-          ChooseOrientation(reinterpret_cast<const int32_t*>(matrix), path.string());
+          ChooseOrientation(reinterpret_cast<const int32_t*>(matrix), path_.string());
       orientation_ = c.op;
       info.applied_rotation_deg = c.rotation_cw_deg;
       info.applied_mirror = c.mirror;

@@ -2,10 +2,11 @@
 // (`expcap synth`) in four containers (H.264/MP4 as synth writes it, MPEG-4/AVI and FFV1/MKV
 // re-encoded by capture's writer, raw YUV4MPEG written here), each damaged in the ways real files
 // break: cut at many offsets, bits flipped, blocks zeroed, chunks shuffled, and a header claiming
-// a huge frame size. Every command that reads video runs on every file and must end with a result
-// (exit 0; `probe --count` counts the corrupt packets) or a one-line error (exit 1, the
-// "expcap: error: ..." line only), never a signal, a hang (kTimeoutS), an internal error (exit 3),
-// a sanitizer report, or a peak resident memory above kMaxRssMb.
+// a huge frame size. The commands that read video (probe on every file; track and batch, which
+// also track, on a share) must end with a result (exit 0; `probe --count` counts the corrupt
+// packets) or a one-line error (exit 1, the "expcap: error: ..." line only), never a signal, a
+// hang (kTimeoutS), an internal error (exit 3), a sanitizer report, or a peak resident memory above
+// kMaxRssMb. (caricature-video joins here when it lands.)
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/resource.h>
@@ -399,6 +400,51 @@ TEST_P(DamagedVideo, TrackFinishesOrRefusesAndLeavesNoPartialOutput) {
   std::printf("track %s: %d runs, %d results, %d one-line errors; peak memory %ld MB\n",
               clip.name.c_str(), runs, results, errors, max_rss);
   EXPECT_GT(runs, 0);
+}
+
+// batch runs track (and the steps after it) as child processes, one item a damaged file: the
+// batch itself ends normally (exit 0 all done, 1 some failed), and every failed item is recorded
+// with a one-line error that is not a child killed by a signal.
+TEST_P(DamagedVideo, BatchRecordsEveryDamagedFileAsDoneOrFailed) {
+  Corpus& corpus = TheCorpus();
+  const Clip clip = corpus.Make(GetParam());
+  TempDir scratch;
+  const std::vector<Clip> damaged = Damage(clip);
+  std::ofstream manifest(scratch / "manifest.csv");
+  manifest << "video,person,expression,init\n";
+  int items = 0;
+  for (size_t k = 2; k < damaged.size(); k += 4) {
+    WriteBytes(scratch / damaged[k].name, damaged[k].bytes);
+    manifest << (scratch / damaged[k].name).string() << ",p" << k << ",happiness,"
+             << corpus.truth.string() << "\n";
+    ++items;
+  }
+  manifest.close();
+  const ProgramRun r = RunProgram({Bin(), "-q", "batch", (scratch / "manifest.csv").string(),
+                                   "--db", (scratch / "lib.sqlite").string(), "-o",
+                                   (scratch / "out").string(), "--jobs", "1"},
+                                  scratch.path());
+  EXPECT_FALSE(r.timed_out) << "batch hung";
+  EXPECT_EQ(r.signal, 0) << r.err;
+  EXPECT_TRUE(r.exit_code == 0 || r.exit_code == 1) << "exit " << r.exit_code << "\n" << r.err;
+  EXPECT_LE(r.max_rss_mb, kMaxRssMb);
+  EXPECT_THAT(r.err, ::testing::Not(::testing::HasSubstr("ERROR: AddressSanitizer")));
+  const auto summary = nlohmann::json::parse(ReadBytes(scratch / "out" / "summary.json"));
+  ASSERT_EQ(summary.at("items").size(), static_cast<size_t>(items));
+  int failed = 0;
+  for (const auto& item : summary.at("items")) {
+    const std::string status = item.at("status").get<std::string>();
+    EXPECT_TRUE(status == "done" || status == "failed") << item.dump();
+    if (status == "failed") {
+      ++failed;
+      const std::string error = item.at("error").get<std::string>();
+      EXPECT_FALSE(error.empty()) << item.dump();
+      EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+      EXPECT_THAT(error, ::testing::Not(::testing::HasSubstr("signal"))) << error;
+    }
+  }
+  EXPECT_EQ(r.exit_code == 1, failed > 0) << r.out;
+  std::printf("batch %s: %d items, %d failed\n", clip.name.c_str(), items, failed);
 }
 
 INSTANTIATE_TEST_SUITE_P(Containers, DamagedVideo,
