@@ -16,8 +16,12 @@ endif()
 set(EXPCAP_CONFIG_PKGCONFIG "")
 foreach(dep "FFMPEG=libavformat libavcodec libswscale libavutil" "CAIRO=cairo>=1.16"
             "ESPEAK=espeak-ng" "MECAB=mecab")
-  string(REGEX REPLACE "=.*" "" name "${dep}")
-  string(REGEX REPLACE "^[^=]*=" "" modules "${dep}")
+  # Split at the first '=' (a REGEX REPLACE of "^[^=]*=" matches again after the first match and
+  # turned "cairo>=1.16" into "1.16").
+  string(FIND "${dep}" "=" eq)
+  string(SUBSTRING "${dep}" 0 ${eq} name)
+  math(EXPR after "${eq} + 1")
+  string(SUBSTRING "${dep}" ${after} -1 modules)
   if(TARGET PkgConfig::${name})
     string(APPEND EXPCAP_CONFIG_PKGCONFIG
            "pkg_check_modules(${name} REQUIRED QUIET IMPORTED_TARGET ${modules})\n")
