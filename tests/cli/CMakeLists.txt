@@ -26,3 +26,8 @@ target_compile_definitions(cli_autorotate PRIVATE EXPCAP_TEST_BINARY="$<TARGET_F
 expcap_add_test(cli shape_model SRCS shape_model_cli_test.cc LINK expcap::landmarks expcap::samples)
 add_dependencies(cli_shape_model expcap)
 target_compile_definitions(cli_shape_model PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")
+# issue 12: the damaged-video corpus through every command that reads video
+expcap_add_test(cli damaged_video SRCS damaged_video_cli_test.cc
+  LINK expcap::capture expcap::landmarks expcap_opencv nlohmann_json::nlohmann_json)
+add_dependencies(cli_damaged_video expcap)
+target_compile_definitions(cli_damaged_video PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")
