@@ -14,7 +14,7 @@ endif()
 # pkg-config imported targets the libraries link (PkgConfig::<NAME>) are re-made by the package's
 # config with the same modules; a folder adding one lists it here.
 set(EXPCAP_CONFIG_PKGCONFIG "")
-foreach(dep "FFMPEG=libavformat libavcodec libswscale libavutil" "CAIRO=cairo>=1.16"
+foreach(dep "FFMPEG=libavformat libavcodec libswscale libswresample libavutil" "CAIRO=cairo>=1.16"
             "ESPEAK=espeak-ng" "MECAB=mecab")
   # Split at the first '=' (a REGEX REPLACE of "^[^=]*=" matches again after the first match and
   # turned "cairo>=1.16" into "1.16").
