@@ -142,7 +142,10 @@ landmarks::ShapeSequence DlibTrackVideo(capture::FrameSource& source, FaceLandma
     if (found) {
       rec.success = true;
       rec.confidence = 1.0;
+      // dlib's shape_predictor returns whole pixels; the baseline is dlib as it ships, so the
+      // cascade's sub-pixel points (shape_cascade.h) are rounded the same way here.
       rec.shape = found->shape_in_image;
+      for (Eigen::Vector2d& p : rec.shape.points) p = (p.array() + 0.5).floor().matrix();
       previous = rec.shape;
       ++local.face_found;
     } else {

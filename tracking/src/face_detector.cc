@@ -2,19 +2,17 @@
 
 #include <algorithm>
 #include <cmath>
-#include <map>
-#include <mutex>
+#include <optional>
 #include <string>
 
-#include <dlib/image_processing.h>
 #include <dlib/image_processing/frontal_face_detector.h>
 #include <dlib/opencv/cv_image.h>
-#include <dlib/serialize.h>
 #include <opencv2/imgproc.hpp>
 
 #include "expcap/base/error.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/landmarks/scheme.h"
+#include "expcap/tracking/shape_cascade.h"
 
 namespace expcap::tracking {
 namespace {
@@ -26,38 +24,12 @@ constexpr double kDlibBoxSidePerIod = 1.68;
 constexpr double kDlibBoxOffsetXPerIod = 0.01;
 constexpr double kDlibBoxOffsetYPerIod = 0.01;
 
-// Process-wide cache of loaded shape predictors by canonical path: the model is ~100 MB and takes
-// about a second to deserialize, so it is loaded once and shared (read-only: dlib's
-// shape_predictor::operator() is const and keeps no state).
-std::shared_ptr<const dlib::shape_predictor> LoadShapePredictor(const std::filesystem::path& path) {
-  static std::mutex mutex;
-  static std::map<std::string, std::shared_ptr<const dlib::shape_predictor>> cache;
-  std::error_code ec;
-  Require(!path.empty(), "dlib shape predictor model path is empty: install the Debian package "
-                         "libdlib-data or give the path of shape_predictor_68_face_landmarks.dat");
-  Require(std::filesystem::is_regular_file(path, ec),
-          "dlib shape predictor model not found at '" + path.string() +
-              "': install the Debian package libdlib-data (apt-get install libdlib-data) or give "
-              "the path of shape_predictor_68_face_landmarks.dat");
-  const std::string key = std::filesystem::weakly_canonical(path, ec).string();
-  std::lock_guard<std::mutex> lock(mutex);
-  auto it = cache.find(key);
-  if (it != cache.end()) return it->second;
-  auto model = std::make_shared<dlib::shape_predictor>();
-  try {
-    dlib::deserialize(path.string()) >> *model;
-  } catch (const std::exception& e) {
-    // dlib's message spans several lines; its first says what failed, and an error is one line.
-    const std::string what = e.what();
-    throw Error("cannot read dlib shape predictor model '" + path.string() +
-                "' (corrupt or not a dlib model; reinstall libdlib-data): " +
-                what.substr(0, what.find('\n')));
-  }
-  if (model->num_parts() != static_cast<unsigned long>(lm::kNumIbugPoints)) {
+std::shared_ptr<const ShapeCascade> LoadShapePredictor(const std::filesystem::path& path) {
+  auto model = ShapeCascade::Load(path);
+  if (model->num_parts() != lm::kNumIbugPoints) {
     throw Error("dlib model '" + path.string() + "' predicts " + std::to_string(model->num_parts()) +
                 " points, expected the 68-point iBUG model (shape_predictor_68_face_landmarks.dat)");
   }
-  cache.emplace(key, model);
   return model;
 }
 
@@ -66,18 +38,6 @@ void RequireImage(const cv::Mat& image, const char* what) {
   Require(image.type() == CV_8UC3 || image.type() == CV_8UC1,
           std::string(what) + ": expected an 8-bit BGR or gray image, got OpenCV type " +
               std::to_string(image.type()));
-}
-
-dlib::rectangle ToDlib(const cv::Rect& r) {
-  return dlib::rectangle(r.x, r.y, r.x + r.width - 1, r.y + r.height - 1);
-}
-
-lm::Shape ToShape(const dlib::full_object_detection& d) {
-  std::vector<Eigen::Vector2d> ibug(static_cast<size_t>(d.num_parts()));
-  for (unsigned long i = 0; i < d.num_parts(); ++i) {
-    ibug[i] = Eigen::Vector2d(static_cast<double>(d.part(i).x()), static_cast<double>(d.part(i).y()));
-  }
-  return lm::ShapeFromIbug68(ibug);
 }
 
 }  // namespace
@@ -95,17 +55,22 @@ void FaceDetectorOptions::Check() const {
 }
 
 struct FaceLandmarkDetector::Impl {
-  std::shared_ptr<const dlib::shape_predictor> predictor;
-  dlib::frontal_face_detector detector = dlib::get_frontal_face_detector();
-
-  // Shape predictor on the full-resolution image (no copy: cv_image wraps the Mat's pixels).
-  dlib::full_object_detection Predict(const cv::Mat& image, const dlib::rectangle& box) const {
-    if (image.type() == CV_8UC3) {
-      const dlib::cv_image<dlib::bgr_pixel> view(image);
-      return (*predictor)(view, box);
+  std::shared_ptr<const ShapeCascade> predictor;
+  // The HOG detector, made on the first detection: decoding dlib's embedded detector costs about
+  // 0.3 s CPU, which a run that never detects (given first points, no loss) should not pay. The
+  // decoded detector is kept process-wide; each object copies it (the copy holds the scratch).
+  std::optional<dlib::frontal_face_detector> detector;
+  dlib::frontal_face_detector& Detector() {
+    if (!detector) {
+      static const dlib::frontal_face_detector decoded = dlib::get_frontal_face_detector();
+      detector = decoded;
     }
-    const dlib::cv_image<unsigned char> view(image);
-    return (*predictor)(view, box);
+    return *detector;
+  }
+
+  // The shape predictor on the full-resolution image, sub-pixel (shape_cascade.h).
+  lm::Shape Predict(const cv::Mat& image, const cv::Rect& box) const {
+    return lm::ShapeFromIbug68(predictor->Fit(image, box));
   }
 };
 
@@ -142,7 +107,7 @@ std::vector<std::pair<cv::Rect, double>> FaceLandmarkDetector::DetectBoxes(const
     const double sy = static_cast<double>(scaled.rows) / image.rows;
     std::vector<dlib::rect_detection> dets;
     const dlib::cv_image<unsigned char> view(scaled);
-    impl_->detector(view, dets, options_.adjust_threshold);
+    impl_->Detector()(view, dets, options_.adjust_threshold);
     std::vector<std::pair<cv::Rect, double>> out;
     out.reserve(dets.size());
     for (const auto& d : dets) {
@@ -176,7 +141,7 @@ std::vector<Detection> FaceLandmarkDetector::Detect(const cv::Mat& image) {
     Detection d;
     d.box = box;
     d.score = score;
-    d.shape_in_image = ToShape(impl_->Predict(image, ToDlib(box)));
+    d.shape_in_image = impl_->Predict(image, box);
     out.push_back(std::move(d));
   }
   return out;
@@ -191,7 +156,7 @@ std::optional<Detection> FaceLandmarkDetector::DetectLargest(const cv::Mat& imag
   Detection d;
   d.box = it->first;
   d.score = it->second;
-  d.shape_in_image = ToShape(impl_->Predict(image, ToDlib(d.box)));
+  d.shape_in_image = impl_->Predict(image, d.box);
   return d;
 }
 
@@ -206,7 +171,7 @@ Detection FaceLandmarkDetector::Refit(const cv::Mat& image, const cv::Rect& box_
   Detection d;
   d.box = box_in_image;
   d.score = 0.0;
-  d.shape_in_image = ToShape(impl_->Predict(image, ToDlib(box_in_image)));
+  d.shape_in_image = impl_->Predict(image, box_in_image);
   return d;
 }
 

@@ -40,7 +40,8 @@ struct DlibTrackStats {
   double refit_ms = 0.0;     // total wall time in predictor-only refits, ms
 };
 
-// Tracks every frame of `source`. Frames without a face get success = false and NaN points.
+// Tracks every frame of `source`. Points are whole pixels, as dlib's shape_predictor gives them.
+// Frames without a face get success = false and NaN points.
 // Confidence is 1 on success (dlib gives no calibrated per-frame confidence), 0 otherwise.
 // Metadata: source path, fps, size, generator "expcap dlib", settings. Progress: frames done of
 // the container's frame count (-1 when unknown). Throws expcap::Error from the source.

@@ -4,7 +4,8 @@
 // gives the first-frame points the paper specifies by hand (6.1: "59 feature points are first
 // specified ... in the first frame"), re-detects a lost face, and is the per-frame baseline.
 //
-// Thread-safety: the shape-predictor model (~100 MB) is immutable, loaded once per process and
+// The predictor is evaluated by ShapeCascade (shape_cascade.h: sub-pixel points, a faster loader).
+// Thread-safety: the shape-predictor model (~65 MB of trees) is immutable, loaded once per process and
 // path, and shared by all detectors. A FaceLandmarkDetector itself holds scratch state of the HOG
 // detector: use one object per thread (constructing a second one for an already loaded model is
 // cheap); its methods must not be called concurrently on the same object.
@@ -43,7 +44,7 @@ struct FaceDetectorOptions {
 struct Detection {
   cv::Rect box;                    // face box in image pixels (dlib's detector convention)
   double score = 0.0;              // HOG detector score (larger = surer); 0 for Refit results
-  landmarks::Shape shape_in_image; // 59 points, image pixels
+  landmarks::Shape shape_in_image; // 59 points, image pixels, sub-pixel (shape_cascade.h)
 };
 
 class FaceLandmarkDetector {

@@ -1,0 +1,257 @@
+#include "expcap/tracking/shape_cascade.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <limits>
+#include <map>
+#include <mutex>
+
+#include <dlib/geometry.h>
+#include <dlib/image_processing/shape_predictor.h>
+#include <dlib/matrix.h>
+
+#include "expcap/base/error.h"
+
+namespace expcap::tracking {
+namespace {
+
+// dlib's serialisation (dlib/serialize.h): an integer is a control byte (low 4 bits: the number
+// of bytes that follow, little-endian; bit 7: negative, for signed types) and its bytes; a float
+// is a signed int64 mantissa and a signed int16 exponent (value = ldexp(float(mantissa), exp);
+// exponents 32000-32002 mean inf, -inf, NaN); a matrix is its rows and columns (negative in the
+// current format) and the elements row by row; a std::vector its size and the elements.
+class Reader {
+ public:
+  Reader(std::string_view bytes, const std::string& where) : p_(bytes), where_(where) {}
+
+  uint64_t Unsigned() {
+    const unsigned size = Byte() & 0x8F;
+    if (size == 0 || size > 8) Fail("bad integer");
+    return Bytes(size);
+  }
+  int64_t Signed() {
+    const unsigned control = Byte();
+    const unsigned size = control & 0x0F;
+    if (size == 0 || size > 8) Fail("bad integer");
+    const uint64_t v = Bytes(size);
+    if (v > static_cast<uint64_t>(std::numeric_limits<int64_t>::max())) Fail("integer overflow");
+    const int64_t s = static_cast<int64_t>(v);
+    return (control & 0x80) ? -s : s;
+  }
+  float Float() {
+    if (pos_ < p_.size() && (static_cast<unsigned char>(p_[pos_]) & 0x70) != 0) {
+      Fail("floating-point number in dlib's old text format (re-save the model with a current dlib)");
+    }
+    const int64_t mantissa = Signed();
+    const int64_t exponent = Signed();
+    if (exponent < 32000) return std::ldexp(static_cast<float>(mantissa), static_cast<int>(exponent));
+    if (exponent == 32000) return std::numeric_limits<float>::infinity();
+    if (exponent == 32001) return -std::numeric_limits<float>::infinity();
+    return std::numeric_limits<float>::quiet_NaN();
+  }
+  // A column vector (matrix<float,0,1>) of `expected` elements (any size when expected < 0).
+  std::vector<float> FloatColumn(int64_t expected) {
+    int64_t rows = Signed(), cols = Signed();
+    rows = std::abs(rows);
+    cols = std::abs(cols);
+    if (cols != 1 || (expected >= 0 && rows != expected) || rows > (1 << 20)) {
+      Fail("unexpected matrix of " + std::to_string(rows) + "x" + std::to_string(cols));
+    }
+    std::vector<float> v(static_cast<size_t>(rows));
+    for (float& x : v) x = Float();
+    return v;
+  }
+  uint64_t Size(uint64_t max) {
+    const uint64_t n = Unsigned();
+    if (n > max) Fail("implausible count " + std::to_string(n));
+    return n;
+  }
+  bool AtEnd() const { return pos_ == p_.size(); }
+  [[noreturn]] void Fail(const std::string& what) const {
+    throw Error("cannot read dlib shape predictor model '" + where_ + "' (byte " +
+                std::to_string(pos_) + "): " + what +
+                " (corrupt or not a dlib shape_predictor; reinstall libdlib-data)");
+  }
+
+ private:
+  unsigned Byte() {
+    if (pos_ >= p_.size()) Fail("unexpected end of file");
+    return static_cast<unsigned char>(p_[pos_++]);
+  }
+  uint64_t Bytes(unsigned size) {
+    if (p_.size() - pos_ < size) Fail("unexpected end of file");
+    uint64_t v = 0;
+    for (unsigned i = size; i-- > 0;) v = (v << 8) | static_cast<unsigned char>(p_[pos_ + i]);
+    pos_ += size;
+    return v;
+  }
+  std::string_view p_;
+  size_t pos_ = 0;
+  const std::string& where_;
+};
+
+dlib::rectangle ToDlib(const cv::Rect& r) {
+  return dlib::rectangle(r.x, r.y, r.x + r.width - 1, r.y + r.height - 1);
+}
+
+std::vector<dlib::vector<float, 2>> AsPoints(const std::vector<float>& flat) {
+  std::vector<dlib::vector<float, 2>> out(flat.size() / 2);
+  for (size_t i = 0; i < out.size(); ++i) out[i] = dlib::vector<float, 2>(flat[2 * i], flat[2 * i + 1]);
+  return out;
+}
+
+}  // namespace
+
+ShapeCascade ShapeCascade::Parse(std::string_view bytes, const std::string& where) {
+  Reader in(bytes, where);
+  if (in.Signed() != 1) in.Fail("unknown shape_predictor version");
+  ShapeCascade c;
+  c.mean_ = in.FloatColumn(-1);
+  if (c.mean_.empty() || c.mean_.size() % 2 != 0) in.Fail("odd or empty mean shape");
+  c.num_parts_ = static_cast<int>(c.mean_.size() / 2);
+  const size_t dims = c.mean_.size();
+  const uint64_t num_levels = in.Size(1000);
+  c.levels_.resize(num_levels);
+  for (Level& level : c.levels_) {
+    level.num_trees = static_cast<int>(in.Size(100000));
+    for (int t = 0; t < level.num_trees; ++t) {
+      const uint64_t splits = in.Size(1 << 16);
+      if (t == 0) {
+        level.num_splits = static_cast<int>(splits);
+        level.num_leaves = level.num_splits + 1;
+        if ((level.num_leaves & (level.num_leaves - 1)) != 0) in.Fail("tree is not complete");
+        level.splits.reserve(static_cast<size_t>(level.num_trees) * splits);
+        level.leaves.reserve(static_cast<size_t>(level.num_trees) * level.num_leaves * dims);
+      } else if (static_cast<int>(splits) != level.num_splits) {
+        in.Fail("trees of one level differ in depth");
+      }
+      for (uint64_t s = 0; s < splits; ++s) {
+        Split sp;
+        sp.idx1 = static_cast<uint32_t>(in.Size(1 << 20));
+        sp.idx2 = static_cast<uint32_t>(in.Size(1 << 20));
+        sp.thresh = in.Float();
+        level.splits.push_back(sp);
+      }
+      if (in.Size(1 << 17) != static_cast<uint64_t>(level.num_leaves)) {
+        in.Fail("leaf count is not splits + 1");
+      }
+      for (int l = 0; l < level.num_leaves; ++l) {
+        const std::vector<float> leaf = in.FloatColumn(static_cast<int64_t>(dims));
+        level.leaves.insert(level.leaves.end(), leaf.begin(), leaf.end());
+      }
+    }
+  }
+  if (in.Size(1000) != num_levels) in.Fail("anchor list does not match the levels");
+  for (Level& level : c.levels_) {
+    const uint64_t n = in.Size(1 << 20);
+    level.anchor.resize(n);
+    for (uint32_t& a : level.anchor) {
+      a = static_cast<uint32_t>(in.Size(static_cast<uint64_t>(c.num_parts_ - 1)));
+    }
+  }
+  if (in.Size(1000) != num_levels) in.Fail("offset list does not match the levels");
+  for (Level& level : c.levels_) {
+    const uint64_t n = in.Size(1 << 20);
+    if (n != level.anchor.size()) in.Fail("offsets and anchors differ in number");
+    level.delta.resize(2 * n);
+    for (float& d : level.delta) d = in.Float();
+    for (const Split& s : level.splits) {
+      if (s.idx1 >= n || s.idx2 >= n) in.Fail("split on a feature pixel that does not exist");
+    }
+  }
+  if (!in.AtEnd()) in.Fail("trailing bytes after the model");
+  return c;
+}
+
+std::shared_ptr<const ShapeCascade> ShapeCascade::Load(const std::filesystem::path& path) {
+  static std::mutex mutex;
+  static std::map<std::string, std::shared_ptr<const ShapeCascade>> cache;
+  std::error_code ec;
+  Require(!path.empty(), "dlib shape predictor model path is empty: install the Debian package "
+                         "libdlib-data or give the path of shape_predictor_68_face_landmarks.dat");
+  Require(std::filesystem::is_regular_file(path, ec),
+          "dlib shape predictor model not found at '" + path.string() +
+              "': install the Debian package libdlib-data (apt-get install libdlib-data) or give "
+              "the path of shape_predictor_68_face_landmarks.dat");
+  const std::string key = std::filesystem::weakly_canonical(path, ec).string();
+  std::lock_guard<std::mutex> lock(mutex);
+  if (auto it = cache.find(key); it != cache.end()) return it->second;
+  std::string bytes;
+  {
+    std::FILE* f = std::fopen(path.c_str(), "rb");
+    Require(f != nullptr, "cannot open dlib shape predictor model '" + path.string() + "'");
+    const auto size = std::filesystem::file_size(path, ec);
+    bytes.resize(ec ? 0 : static_cast<size_t>(size));
+    const size_t got = bytes.empty() ? 0 : std::fread(bytes.data(), 1, bytes.size(), f);
+    std::fclose(f);
+    Require(!ec && got == bytes.size(), "cannot read dlib shape predictor model '" + path.string() + "'");
+  }
+  auto model = std::make_shared<const ShapeCascade>(Parse(bytes, path.string()));
+  cache.emplace(key, model);
+  return model;
+}
+
+std::vector<Eigen::Vector2d> ShapeCascade::Fit(const cv::Mat& image, const cv::Rect& box) const {
+  return Run(image, box, mean_);
+}
+
+std::vector<Eigen::Vector2d> ShapeCascade::Run(const cv::Mat& image, const cv::Rect& box,
+                                               std::vector<float> shape) const {
+  Require(!image.empty() && (image.type() == CV_8UC3 || image.type() == CV_8UC1),
+          "shape cascade: expected an 8-bit BGR or gray image");
+  Require(box.width > 0 && box.height > 0, "shape cascade: empty box");
+  const dlib::rectangle rect = ToDlib(box);
+  const dlib::point_transform_affine to_img = dlib::impl::unnormalizing_tform(rect);
+  const std::vector<dlib::vector<float, 2>> mean_points = AsPoints(mean_);
+  const size_t dims = mean_.size();
+  const bool bgr = image.type() == CV_8UC3;
+  std::vector<float> feature;
+  for (const Level& level : levels_) {
+    // Feature pixels relative to the current shape (dlib's extract_feature_pixel_values, the
+    // same arithmetic so that the same pixels are read): the similarity mean -> current shape
+    // moves each pixel's offset from its anchor part.
+    const dlib::matrix<float, 2, 2> tform = dlib::matrix_cast<float>(
+        dlib::find_similarity_transform(mean_points, AsPoints(shape)).get_m());
+    const size_t n = level.anchor.size();
+    feature.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+      const uint32_t a = level.anchor[i];
+      const dlib::vector<float, 2> d(level.delta[2 * i], level.delta[2 * i + 1]);
+      const dlib::vector<float, 2> at(shape[2 * a], shape[2 * a + 1]);
+      const dlib::point p = to_img(tform * d + at);
+      if (p.x() < 0 || p.y() < 0 || p.x() >= image.cols || p.y() >= image.rows) {
+        feature[i] = 0.f;
+      } else if (bgr) {
+        const uint8_t* px = image.ptr<uint8_t>(static_cast<int>(p.y())) + 3 * p.x();
+        feature[i] = static_cast<float>((static_cast<unsigned>(px[0]) + px[1] + px[2]) / 3);
+      } else {
+        feature[i] = image.at<uint8_t>(static_cast<int>(p.y()), static_cast<int>(p.x()));
+      }
+    }
+    // The trees: walk each complete tree to its leaf, add the leaf's shape increment.
+    const Split* splits = level.splits.data();
+    const float* leaves = level.leaves.data();
+    const size_t leaf_stride = dims;
+    const size_t tree_stride = static_cast<size_t>(level.num_leaves) * dims;
+    for (int t = 0; t < level.num_trees; ++t) {
+      const Split* s = splits + static_cast<size_t>(t) * level.num_splits;
+      int i = 0;
+      while (i < level.num_splits) {
+        i = feature[s[i].idx1] - feature[s[i].idx2] > s[i].thresh ? 2 * i + 1 : 2 * i + 2;
+      }
+      const float* leaf = leaves + t * tree_stride + (i - level.num_splits) * leaf_stride;
+      float* out = shape.data();
+#pragma omp simd
+      for (size_t k = 0; k < dims; ++k) out[k] += leaf[k];
+    }
+  }
+  std::vector<Eigen::Vector2d> out(static_cast<size_t>(num_parts_));
+  for (int i = 0; i < num_parts_; ++i) {
+    const dlib::vector<double, 2> p = to_img(dlib::vector<float, 2>(shape[2 * i], shape[2 * i + 1]));
+    out[static_cast<size_t>(i)] = {p.x(), p.y()};
+  }
+  return out;
+}
+
+}  // namespace expcap::tracking
