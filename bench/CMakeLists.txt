@@ -32,3 +32,9 @@ expcap_set_warnings(constraints_eval)
 add_executable(lk_track lk_track.cc)
 target_link_libraries(lk_track PRIVATE expcap::tracking expcap::capture expcap::landmarks)
 expcap_set_warnings(lk_track)
+# The eigenspace caricature over real annotated faces at 1x/2x/3x against the uniform baseline:
+# violations before/after the merge adjustment, worst cases (scripts/eval_caricature.sh).
+add_executable(caricature_eval caricature_eval.cc)
+target_link_libraries(caricature_eval PRIVATE expcap::caricature expcap::landmarks expcap::viz
+  nlohmann_json::nlohmann_json)
+expcap_set_warnings(caricature_eval)

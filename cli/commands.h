@@ -26,5 +26,7 @@ void RegisterTrack(CLI::App& app, const GlobalFlags& flags);
 void RegisterBatch(CLI::App& app, const GlobalFlags& flags);
 void RegisterShapeModel(CLI::App& app, const GlobalFlags& flags);  // shape_model_command.cc
 void RegisterSpeak(CLI::App& app, const GlobalFlags& flags);
+void RegisterEigenspace(CLI::App& app, const GlobalFlags& flags);   // eigenspace_command.cc
+void RegisterCaricature(CLI::App& app, const GlobalFlags& flags);   // caricature_command.cc
 
 }  // namespace expcap::cli

@@ -52,6 +52,8 @@ int main(int argc, char** argv) {
   expcap::cli::RegisterBatch(app, flags);
   expcap::cli::RegisterShapeModel(app, flags);
   expcap::cli::RegisterSpeak(app, flags);
+  expcap::cli::RegisterEigenspace(app, flags);
+  expcap::cli::RegisterCaricature(app, flags);
 
   try {
     app.parse(argc, argv);

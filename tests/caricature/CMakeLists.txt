@@ -2,3 +2,7 @@ expcap_add_test(caricature constraints SRCS constraints_test.cc
   LINK expcap::caricature expcap::landmarks nlohmann_json::nlohmann_json)
 expcap_add_test(caricature hair SRCS hair_test.cc
   LINK expcap::caricature expcap::samples expcap::viz)
+expcap_add_test(caricature eigenspace SRCS eigenspace_test.cc
+  LINK expcap::caricature expcap::samples expcap::normalize)
+expcap_add_test(caricature caricature SRCS caricature_test.cc
+  LINK expcap::caricature expcap::samples)

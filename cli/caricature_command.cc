@@ -1,0 +1,244 @@
+// expcap caricature FACE... [--space SPACE.json] [--shape K] [--arrangement K] [--part mouth=K]
+//     [--hair IMAGE] -o OUT.svg|OUT.png|OUT.pdf [--csv OUT.csv] [--json]
+// The eigenspace caricature of a face (caricature/caricature.h, paper 3), drawn (viz/face_drawing.h).
+// One face: -o is the drawing. Several (a landmarks CSV of many images, several files, a folder):
+// -o is a folder that gets one drawing per face (<name>.<--format>), and --csv one row per input
+// row with the caricature's 59 points in the input's image pixels (same columns as the landmarks
+// CSV; a row without a face stays success=0).
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/utils/logger.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "cli_util.h"
+#include "commands.h"
+#include "expcap/base/error.h"
+#include "expcap/caricature/caricature.h"
+#include "expcap/caricature/eigenspace.h"
+#include "expcap/caricature/hair.h"
+#include "expcap/landmarks/image_landmarks.h"
+#include "expcap/viz/face_drawing.h"
+#include "face_inputs.h"
+#include "progress_bar.h"
+
+namespace expcap::cli {
+namespace {
+
+namespace fs = std::filesystem;
+namespace lm = expcap::landmarks;
+namespace car = expcap::caricature;
+
+struct CaricatureArgs {
+  std::vector<std::string> inputs;
+  std::string space;
+  std::string output;
+  std::string csv;
+  std::string format = "svg";
+  std::vector<std::string> parts;
+  std::string rule = "sigma";
+  std::string hair;
+  bool side_image = false;
+  bool json = false;
+  bool no_adjust = false;
+  bool keep_going = false;
+  int64_t frame = -1;
+  int size_px = 512;
+  car::CaricatureOptions options;
+};
+
+std::map<lm::Part, double> ParseParts(const std::vector<std::string>& items) {
+  std::map<lm::Part, double> out;
+  for (const std::string& item : items) {
+    const size_t eq = item.find('=');
+    Require(eq != std::string::npos, "--part " + item + ": expected NAME=K, e.g. mouth=3");
+    const std::string name = item.substr(0, eq);
+    const auto part = lm::PartFromName(name);
+    Require(part.has_value(), "--part " + item + ": unknown part '" + name +
+                                  "' (jaw, brow_left, brow_right, nose, eye_left, eye_right, mouth)");
+    char* end = nullptr;
+    const std::string value = item.substr(eq + 1);
+    const double k = std::strtod(value.c_str(), &end);
+    Require(!value.empty() && end != nullptr && *end == '\0', "--part " + item + ": '" + value + "' is not a number");
+    out[*part] = k;
+  }
+  return out;
+}
+
+cv::Mat ReadImage(const fs::path& path, const std::string& option) {
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
+  const cv::Mat bgr = cv::imread(path.string(), cv::IMREAD_COLOR);
+  Require(!bgr.empty(), option + " " + path.string() + ": cannot read the image");
+  return bgr;
+}
+
+// Draws one caricature; `hair_image` (the photograph to take the hair from) and `side` optional.
+void Draw(const car::Caricature& c, const lm::Shape& face_in_image, const std::optional<cv::Mat>& hair_image,
+          const std::optional<cv::Mat>& side, int size_px, const fs::path& path) {
+  viz::FaceDrawingOptions drawing;
+  drawing.width_px = size_px;
+  drawing.height_px = size_px;
+  viz::FaceDrawingExtras extras;
+  if (hair_image) {
+    const car::HairLayer hair = car::ExtractHair(*hair_image, face_in_image);
+    extras.hair = car::WarpHair(hair, face_in_image, c.in_image);
+  }
+  if (side) extras.side_image_bgr = *side;
+  viz::WriteFaceDrawing(c.in_image, drawing, path, extras);
+}
+
+std::string UniqueName(const std::string& label, std::set<std::string>* used) {
+  std::string base = label.empty() ? "face" : label;
+  std::string name = base;
+  for (int k = 2; used->count(name); ++k) name = base + "_" + std::to_string(k);
+  used->insert(name);
+  return name;
+}
+
+void RunCaricature(CaricatureArgs args, const GlobalFlags& flags) {
+  args.options.part_shape = ParseParts(args.parts);
+  const auto rule = car::ScoreRuleFromName(args.rule);
+  Require(rule.has_value(), "--rule " + args.rule + ": expected sigma or share");
+  args.options.rule = *rule;
+  args.options.adjust = !args.no_adjust;
+  args.options.Check();
+  Require(args.size_px >= 64 && args.size_px <= 8192, "--size must be in 64..8192 pixels");
+  const std::string format = Lower(args.format);
+  Require(format == "svg" || format == "png" || format == "pdf", "--format " + args.format + ": expected svg, png or pdf");
+  if (!args.csv.empty()) {
+    RequireExtension(args.csv, {".csv"}, "--csv", "a .csv file");
+    RequireOutputFolder(args.csv, "--csv");
+    for (const auto& in : args.inputs) RequireNotAnInput(args.csv, in, "--csv", "input");
+  }
+  std::optional<cv::Mat> hair_image;
+  if (!args.hair.empty()) hair_image = ReadImage(args.hair, "--hair");
+
+  const car::Eigenspace loaded = args.space.empty() ? car::Eigenspace{} : car::LoadEigenspace(args.space);
+  const car::Eigenspace& space = args.space.empty() ? car::DefaultEigenspace() : loaded;
+
+  FaceInputOptions in_options;
+  if (args.frame >= 0) in_options.frame = args.frame;
+  in_options.keep_failures = true;
+  const FaceInputs inputs = ReadFaceInputs(args.inputs, in_options);
+  Require(!inputs.faces.empty(), "no face in the input");
+  const bool batch = inputs.faces.size() > 1;
+  if (!batch) {
+    Require(inputs.faces.front().success, inputs.faces.front().name + ": no face");
+    RequireExtension(args.output, {".svg", ".png", ".pdf"}, "-o", "a .svg, .png or .pdf file");
+    RequireOutputFolder(args.output, "-o");
+    for (const auto& in : args.inputs) RequireNotAnInput(args.output, in, "-o", "input");
+  } else {
+    Require(LowerExtension(args.output).empty() || fs::is_directory(args.output),
+            "-o " + args.output + ": with " + std::to_string(inputs.faces.size()) +
+                " faces, -o is a folder for the drawings (one per face)");
+    CreateOutputFolder(args.output, "-o");
+    Require(!hair_image, "--hair takes the hair of one photograph: use it with one face");
+  }
+
+  ProgressBar bar("caricature", flags.quiet || !batch);
+  std::vector<lm::ImageLandmarks> rows;
+  nlohmann::ordered_json report = nlohmann::ordered_json::array();
+  std::set<std::string> used;
+  int done = 0, failed = 0, adjusted = 0;
+  for (const FaceInput& face : inputs.faces) {
+    lm::ImageLandmarks row{face.image ? face.image->string() : face.name, false, lm::Shape()};
+    nlohmann::ordered_json entry;
+    entry["face"] = face.name;
+    if (face.success) {
+      try {
+        const car::Caricature c = car::MakeCaricature(face.shape_in_image, space, args.options);
+        const fs::path out = batch ? fs::path(args.output) / (UniqueName(face.label, &used) + "." + format)
+                                   : fs::path(args.output);
+        std::optional<cv::Mat> side;
+        if (args.side_image) {
+          Require(face.image.has_value(), face.name + ": --side-image needs the face's photograph (give an image or a landmarks CSV)");
+          side = ReadImage(*face.image, "--side-image");
+        }
+        Draw(c, face.shape_in_image, hair_image, side, args.size_px, out);
+        row.success = true;
+        row.shape = c.in_image;
+        if (!c.adjustment.before.empty()) ++adjusted;
+        entry["output"] = out.string();
+        entry["caricature"] = nlohmann::ordered_json::parse(car::CaricatureReport(c).dump());
+        if (!c.adjustment.ok()) {
+          bar.Finish();
+          std::fprintf(stderr, "expcap: warning: %s: %zu constraint violations left after the adjustment\n",
+                       face.name.c_str(), c.adjustment.after.size());
+        }
+      } catch (const Error& e) {
+        if (!batch || !args.keep_going) throw Error(face.name + ": " + e.what());
+        bar.Finish();
+        std::fprintf(stderr, "expcap: warning: %s: %s; recorded as success=0\n", face.name.c_str(), e.what());
+        entry["error"] = e.what();
+        ++failed;
+      }
+    } else {
+      entry["error"] = "no face";
+    }
+    rows.push_back(row);
+    report.push_back(entry);
+    ReportProgress(bar.AsCallback(), ++done, static_cast<int64_t>(inputs.faces.size()));
+  }
+  bar.Finish();
+  if (!args.csv.empty()) lm::WriteLandmarksCsv(rows, args.csv);
+  if (args.json) {
+    PrintJson(batch ? report : report.front());
+  } else if (!flags.quiet) {
+    std::fprintf(stderr, "caricature: %d of %zu faces drawn (%d adjusted by the merge constraints)%s -> %s\n",
+                 done - failed - inputs.skipped, inputs.faces.size(), adjusted,
+                 failed ? (", " + std::to_string(failed) + " failed").c_str() : "", args.output.c_str());
+  }
+}
+
+}  // namespace
+
+void RegisterCaricature(CLI::App& app, const GlobalFlags& flags) {
+  auto args = std::make_shared<CaricatureArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "caricature", "Caricature of a face: part shapes and arrangement exaggerated through eigenspaces");
+  cmd->add_option("FACE", args->inputs,
+                  "Face: .pts, image, track CSV/JSON (--frame), or a landmarks CSV of many faces (batch)")
+      ->required();
+  cmd->add_option("-o,--output", args->output,
+                  "Drawing (.svg, .png, .pdf); with several faces a folder of drawings")
+      ->required();
+  cmd->add_option("--space", args->space, "Eigenspace (.json; default: the shipped one, 811 LFPW faces)");
+  cmd->add_option("--shape", args->options.shape, "Intensity of the part shapes (1 = the face itself)")
+      ->capture_default_str();
+  cmd->add_option("--arrangement", args->options.arrangement, "Intensity of the part arrangement")
+      ->capture_default_str();
+  cmd->add_option("--part", args->parts, "Shape intensity of one part, NAME=K (e.g. mouth=3); repeatable");
+  cmd->add_option("--rule", args->rule,
+                  "Ratio of score: sigma (coefficient in population standard deviations) or share "
+                  "(share of the face's deviation)")
+      ->capture_default_str();
+  cmd->add_option("--threshold", args->options.sigma_threshold,
+                  "sigma rule: components below this many standard deviations are left as they are")
+      ->capture_default_str();
+  cmd->add_option("--full", args->options.sigma_full,
+                  "sigma rule: components from this many standard deviations on get the whole intensity")
+      ->capture_default_str();
+  cmd->add_flag("--zero-below-threshold", args->options.zero_below_threshold,
+                "Set components below the threshold to the mean (the paper's literal k = 0)");
+  cmd->add_flag("--no-adjust", args->no_adjust, "Skip the merge constraints (may draw a broken face)");
+  cmd->add_option("--hair", args->hair, "Photograph of the face to take the hair from (one face only)");
+  cmd->add_flag("--side-image", args->side_image, "Show the input photograph beside the drawing");
+  cmd->add_option("--csv", args->csv,
+                  "Also write the caricature's 59 points, image pixels (image,success,x_0..,y_0..)");
+  cmd->add_flag("--json", args->json, "Print the report (size ratios, factors, adjustments) as JSON");
+  cmd->add_option("--frame", args->frame, "Frame index of a track file (default: the first successful)");
+  cmd->add_option("--format", args->format, "Drawing format in batch mode: svg, png or pdf")
+      ->capture_default_str();
+  cmd->add_option("--size", args->size_px, "Drawing size in pixels (square)")->capture_default_str();
+  cmd->add_flag("--keep-going", args->keep_going,
+                "Batch: record a face that fails as success=0 and go on");
+  cmd->callback([args, &flags] { RunCaricature(*args, flags); });
+}
+
+}  // namespace expcap::cli
