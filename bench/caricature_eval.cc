@@ -22,6 +22,7 @@
 #include "expcap/caricature/caricature.h"
 #include "expcap/caricature/constraints.h"
 #include "expcap/caricature/eigenspace.h"
+#include "expcap/caricature/face_model.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/viz/face_drawing.h"
 

@@ -14,6 +14,7 @@
 #include "expcap/base/error.h"
 #include "expcap/caricature/caricature.h"
 #include "expcap/caricature/eigenspace.h"
+#include "expcap/caricature/face_model.h"
 #include "expcap/viz/face_drawing.h"
 #include "face_inputs.h"
 #include "progress_bar.h"
