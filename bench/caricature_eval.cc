@@ -8,6 +8,7 @@
 //   FACES_DIR: .pts files; without --space the eigenspace is built from the same faces.
 //   OUT_DIR gets summary.json, summary.md and worst_<k>x.png.
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -43,6 +44,9 @@ struct Row {
   double mean_move_iod = 0;    // mean point displacement caricature - input, IOD
   double uniform_mean_move_iod = 0;
   std::vector<int> worst;      // face indices by decreasing adjustment
+  int backed_off = 0;          // faces drawn at a reduced intensity (intensity_scale < 1)
+  double mean_ms = 0, max_ms = 0;  // MakeCaricature wall time per face (merge + adjust + back-off)
+  std::string slowest;
 };
 
 double MeanMoveIod(const lm::Shape& a, const lm::Shape& b) {
@@ -108,7 +112,7 @@ int main(int argc, char** argv) {
     const std::vector<Setting> settings = {{"1x", 1, 1}, {"2x", 2, 2}, {"3x", 3, 3},
                                            {"default", defaults.shape, defaults.arrangement}};
     nlohmann::ordered_json table = nlohmann::ordered_json::array();
-    std::string md = "| setting | uniform baseline broken | eigenspace merge broken (before adjustment) | after adjustment | adjusted faces: mean / max largest displacement (IOD) | mean point move from input (IOD): eigenspace / uniform |\n| --- | --- | --- | --- | --- | --- |\n";
+    std::string md = "| setting | uniform baseline broken | eigenspace merge broken (before adjustment) | after adjustment | backed off | adjusted faces: mean / max largest displacement (IOD) | mean point move from input (IOD): eigenspace / uniform | ms per face: mean / max |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n";
     for (const Setting& s : settings) {
       car::CaricatureOptions options;
       options.shape = s.shape;
@@ -122,7 +126,15 @@ int main(int argc, char** argv) {
         const lm::Shape u = car::UniformExaggeration(faces[i], space, s.shape);
         row.uniform_broken += car::CheckConstraints(u).empty() ? 0 : 1;
         row.uniform_mean_move_iod += MeanMoveIod(u, faces[i]);
+        const auto t0 = std::chrono::steady_clock::now();
         const car::Caricature c = car::MakeCaricature(faces[i], space, options);
+        const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        row.mean_ms += ms;
+        if (ms > row.max_ms) {
+          row.max_ms = ms;
+          row.slowest = files[i].filename().string();
+        }
+        row.backed_off += c.intensity_scale < 1.0 ? 1 : 0;
         row.merged_broken += c.adjustment.before.empty() ? 0 : 1;
         row.adjusted_broken += c.adjustment.ok() ? 0 : 1;
         if (!c.adjustment.before.empty()) {
@@ -133,6 +145,7 @@ int main(int argc, char** argv) {
         row.mean_move_iod += MeanMoveIod(c.in_image, faces[i]);
         by_adjust.push_back({c.adjustment.ok() ? c.adjustment.max_displacement_iod : 1e9, static_cast<int>(i)});
       }
+      row.mean_ms /= static_cast<double>(faces.size());
       row.mean_adjust_iod = adjusted ? row.mean_adjust_iod / adjusted : 0.0;
       row.mean_move_iod /= static_cast<double>(faces.size());
       row.uniform_mean_move_iod /= static_cast<double>(faces.size());
@@ -147,6 +160,10 @@ int main(int argc, char** argv) {
       j["adjusted_broken"] = row.adjusted_broken;
       j["mean_adjust_iod"] = row.mean_adjust_iod;
       j["max_adjust_iod"] = row.max_adjust_iod;
+      j["backed_off"] = row.backed_off;
+      j["mean_ms"] = row.mean_ms;
+      j["max_ms"] = row.max_ms;
+      j["slowest"] = row.slowest;
       j["mean_move_iod"] = row.mean_move_iod;
       j["uniform_mean_move_iod"] = row.uniform_mean_move_iod;
       nlohmann::ordered_json worst = nlohmann::ordered_json::array();
@@ -155,9 +172,9 @@ int main(int argc, char** argv) {
       table.push_back(j);
       md += "| " + s.name + " (shape " + Fmt(s.shape, 1) + ", arrangement " + Fmt(s.arrangement, 1) + ") | " +
             std::to_string(row.uniform_broken) + " / " + std::to_string(row.faces) + " | " +
-            std::to_string(row.merged_broken) + " | " + std::to_string(row.adjusted_broken) + " | " +
+            std::to_string(row.merged_broken) + " | " + std::to_string(row.adjusted_broken) + " | " + std::to_string(row.backed_off) + " | " +
             Fmt(row.mean_adjust_iod) + " / " + Fmt(row.max_adjust_iod) + " | " + Fmt(row.mean_move_iod) +
-            " / " + Fmt(row.uniform_mean_move_iod) + " |\n";
+            " / " + Fmt(row.uniform_mean_move_iod) + " | " + Fmt(row.mean_ms, 1) + " / " + Fmt(row.max_ms, 0) + " |\n";
 
       // Worst cases: input, uniform, merged (before adjustment), caricature.
       std::vector<cv::Mat> frames;
@@ -183,8 +200,9 @@ int main(int argc, char** argv) {
       sheet.cell_width_px = 220;
       sheet.title = "worst adjustments at " + s.name + ": input, uniform, eigenspace merge, adjusted";
       expcap::viz::WriteContactSheet(frames, labels, out_dir / ("worst_" + s.name + ".png"), sheet);
-      std::fprintf(stderr, "%s: uniform broken %d, merged broken %d, after adjustment %d\n", s.name.c_str(),
-                   row.uniform_broken, row.merged_broken, row.adjusted_broken);
+      std::fprintf(stderr, "%s: uniform broken %d, merged broken %d, after adjustment %d, backed off %d, %.1f ms mean, %.0f max (%s)\n",
+                   s.name.c_str(), row.uniform_broken, row.merged_broken, row.adjusted_broken, row.backed_off,
+                   row.mean_ms, row.max_ms, row.slowest.c_str());
     }
     summary["settings"] = table;
     expcap::WriteFileAtomically(out_dir / "summary.json", summary.dump(2) + "\n");

@@ -78,19 +78,17 @@ cv::Mat ReadImage(const fs::path& path, const std::string& option) {
   return bgr;
 }
 
-// Draws one caricature; `hair_image` (the photograph to take the hair from) and `side` optional.
-void Draw(const car::Caricature& c, const lm::Shape& face_in_image, const std::optional<cv::Mat>& hair_image,
-          const std::optional<cv::Mat>& side, int size_px, const fs::path& path) {
-  viz::FaceDrawingOptions drawing;
-  drawing.width_px = size_px;
-  drawing.height_px = size_px;
+// What a face's drawing needs besides the caricature: the warped hair and the side photograph.
+viz::FaceDrawingExtras DrawingExtras(const car::Caricature& c, const lm::Shape& face_in_image,
+                                     const std::optional<cv::Mat>& hair_image,
+                                     const std::optional<cv::Mat>& side) {
   viz::FaceDrawingExtras extras;
   if (hair_image) {
     const car::HairLayer hair = car::ExtractHair(*hair_image, face_in_image);
     extras.hair = car::WarpHair(hair, face_in_image, c.in_image);
   }
   if (side) extras.side_image_bgr = *side;
-  viz::WriteFaceDrawing(c.in_image, drawing, path, extras);
+  return extras;
 }
 
 std::string UniqueName(const std::string& label, std::set<std::string>* used) {
@@ -137,36 +135,52 @@ void RunCaricature(CaricatureArgs args, const GlobalFlags& flags) {
     Require(LowerExtension(args.output).empty() || fs::is_directory(args.output),
             "-o " + args.output + ": with " + std::to_string(inputs.faces.size()) +
                 " faces, -o is a folder for the drawings (one per face)");
-    CreateOutputFolder(args.output, "-o");
     Require(!hair_image, "--hair takes the hair of one photograph: use it with one face");
   }
 
+  // Every caricature is made (and every error raised) before anything is written, so a failing
+  // face leaves no half-written output: no drawings, no CSV.
+  struct Drawn {
+    car::Caricature caricature;
+    viz::FaceDrawingExtras extras;
+    fs::path output;
+    std::optional<fs::path> side_image;
+  };
   ProgressBar bar("caricature", flags.quiet || !batch);
   std::vector<lm::ImageLandmarks> rows;
+  std::vector<std::optional<Drawn>> drawn;
   nlohmann::ordered_json report = nlohmann::ordered_json::array();
   std::set<std::string> used;
-  int done = 0, failed = 0, adjusted = 0;
+  int done = 0, failed = 0, adjusted = 0, left_broken = 0, backed_off = 0;
   for (const FaceInput& face : inputs.faces) {
-    lm::ImageLandmarks row{face.image ? face.image->string() : face.name, false, lm::Shape()};
+    lm::ImageLandmarks row{face.image_column, false, lm::Shape()};
     nlohmann::ordered_json entry;
     entry["face"] = face.name;
+    std::optional<Drawn> d;
     if (face.success) {
       try {
-        const car::Caricature c = car::MakeCaricature(face.shape_in_image, space, args.options);
-        const fs::path out = batch ? fs::path(args.output) / (UniqueName(face.label, &used) + "." + format)
-                                   : fs::path(args.output);
-        std::optional<cv::Mat> side;
+        d = Drawn{car::MakeCaricature(face.shape_in_image, space, args.options), {}, {}, std::nullopt};
+        const car::Caricature& c = d->caricature;
+        d->output = batch ? fs::path(args.output) / (UniqueName(face.label, &used) + "." + format)
+                          : fs::path(args.output);
         if (args.side_image) {
-          Require(face.image.has_value(), face.name + ": --side-image needs the face's photograph (give an image or a landmarks CSV)");
-          side = ReadImage(*face.image, "--side-image");
+          Require(face.image.has_value(), "--side-image needs the face's photograph (give an image or a landmarks CSV)");
+          // Read now so that an unreadable photograph fails before anything is written; read
+          // again when drawing (a batch does not hold every photograph in memory).
+          (void)ReadImage(*face.image, "--side-image");
+          d->side_image = *face.image;
         }
-        Draw(c, face.shape_in_image, hair_image, side, args.size_px, out);
+        d->extras = DrawingExtras(c, face.shape_in_image, hair_image, std::nullopt);
         row.success = true;
         row.shape = c.in_image;
         if (!c.adjustment.before.empty()) ++adjusted;
-        entry["output"] = out.string();
+        if (c.intensity_scale < 1.0) ++backed_off;
+        entry["output"] = d->output.string();
         entry["caricature"] = nlohmann::ordered_json::parse(car::CaricatureReport(c).dump());
         if (!c.adjustment.ok()) {
+          // Only a face whose own annotation breaks the constraints beyond repair gets here (the
+          // exaggeration is backed off to the input first); drawn, but never silently.
+          ++left_broken;
           bar.Finish();
           std::fprintf(stderr, "expcap: warning: %s: %zu constraint violations left after the adjustment\n",
                        face.name.c_str(), c.adjustment.after.size());
@@ -176,22 +190,41 @@ void RunCaricature(CaricatureArgs args, const GlobalFlags& flags) {
         bar.Finish();
         std::fprintf(stderr, "expcap: warning: %s: %s; recorded as success=0\n", face.name.c_str(), e.what());
         entry["error"] = e.what();
+        d.reset();
+        row.success = false;
+        row.shape = lm::Shape();
         ++failed;
       }
     } else {
       entry["error"] = "no face";
     }
     rows.push_back(row);
+    drawn.push_back(std::move(d));
     report.push_back(entry);
     ReportProgress(bar.AsCallback(), ++done, static_cast<int64_t>(inputs.faces.size()));
   }
   bar.Finish();
+
+  if (batch) CreateOutputFolder(args.output, "-o");
+  viz::FaceDrawingOptions drawing;
+  drawing.width_px = args.size_px;
+  drawing.height_px = args.size_px;
+  int written = 0;
+  for (const auto& d : drawn) {
+    if (!d) continue;
+    viz::FaceDrawingExtras extras = d->extras;
+    if (d->side_image) extras.side_image_bgr = ReadImage(*d->side_image, "--side-image");
+    viz::WriteFaceDrawing(d->caricature.in_image, drawing, d->output, extras);
+    ++written;
+  }
   if (!args.csv.empty()) lm::WriteLandmarksCsv(rows, args.csv);
   if (args.json) {
     PrintJson(batch ? report : report.front());
   } else if (!flags.quiet) {
-    std::fprintf(stderr, "caricature: %d of %zu faces drawn (%d adjusted by the merge constraints)%s -> %s\n",
-                 done - failed - inputs.skipped, inputs.faces.size(), adjusted,
+    std::fprintf(stderr,
+                 "caricature: %d of %zu faces drawn (%d adjusted by the merge constraints, %d backed off, "
+                 "%d left broken)%s -> %s\n",
+                 written, inputs.faces.size(), adjusted, backed_off, left_broken,
                  failed ? (", " + std::to_string(failed) + " failed").c_str() : "", args.output.c_str());
   }
 }

@@ -124,8 +124,8 @@ void WritePicture(const car::Eigenspace& space, const ShowArgs& args) {
   viz::ContactSheetOptions sheet;
   sheet.columns = columns;
   sheet.cell_width_px = 160;
-  sheet.title = "eigenspace: mean face and +-" + FormatNumber(args.sigmas) +
-                " standard deviations along the first components (" +
+  // Short enough for the narrowest sheet (--components 1: three cells).
+  sheet.title = "mean, +-" + FormatNumber(args.sigmas) + " sd (" +
                 std::to_string(space.training_size) + " faces)";
   viz::WriteContactSheet(frames, labels, args.picture, sheet);
 }

@@ -65,14 +65,14 @@ FaceInputs ReadFaceInputs(const std::vector<std::string>& inputs, const FaceInpu
                 "no face found in '" + file.string() + "'");
         ++out.skipped;
         if (options.keep_failures) {
-          out.faces.push_back({file.string(), file, file, landmarks::Shape(), false, file.stem().string()});
+          out.faces.push_back({file.string(), file, file, landmarks::Shape(), false, file.stem().string(), file.string()});
         }
       } else {
-        out.faces.push_back({file.string(), file, file, found->shape_in_image, true, file.stem().string()});
+        out.faces.push_back({file.string(), file, file, found->shape_in_image, true, file.stem().string(), file.string()});
       }
     } else if (ext == ".pts") {
       out.faces.push_back({file.string(), file, std::nullopt, landmarks::ReadPts(file), true,
-                           file.stem().string()});
+                           file.stem().string(), file.string()});
     } else if (ext == ".csv" && landmarks::IsLandmarksCsv(file)) {
       const auto rows = landmarks::ReadLandmarksCsv(file);
       for (size_t r = 0; r < rows.size(); ++r) {
@@ -86,12 +86,12 @@ FaceInputs ReadFaceInputs(const std::vector<std::string>& inputs, const FaceInpu
           ++out.skipped;
           if (options.keep_failures) {
             out.faces.push_back({name, file, image, landmarks::Shape(), false,
-                                 fs::path(rows[r].image).stem().string()});
+                                 fs::path(rows[r].image).stem().string(), rows[r].image});
           }
           continue;
         }
         out.faces.push_back({name, file, image, rows[r].shape, true,
-                             fs::path(rows[r].image).stem().string()});
+                             fs::path(rows[r].image).stem().string(), rows[r].image});
       }
     } else if (ext == ".csv" || ext == ".json") {
       const landmarks::ShapeSequence seq = landmarks::ReadAnyPoints(file);
@@ -114,7 +114,7 @@ FaceInputs ReadFaceInputs(const std::vector<std::string>& inputs, const FaceInpu
                   "' frame; a face in image pixels is expected");
       out.faces.push_back({file.string() + " frame " + std::to_string(chosen->frame_index), file,
                            std::nullopt, chosen->shape, true,
-                           file.stem().string() + "_" + std::to_string(chosen->frame_index)});
+                           file.stem().string() + "_" + std::to_string(chosen->frame_index), file.string()});
     } else {
       throw Error("'" + file.string() + "': unknown kind of face file (expected .pts, .csv, "
                   ".json or an image)");

@@ -22,6 +22,9 @@ struct FaceInput {
   landmarks::Shape shape_in_image;   // 59 finite points (NaN when !success)
   bool success = true;               // false: a row/image without a face (keep_failures only)
   std::string label;                 // short name: the file stem or the CSV row's image stem
+  // What a landmarks CSV written for this face puts in its image column: the input CSV row's own
+  // image field (as written there, not resolved), otherwise the file given.
+  std::string image_column;
 };
 
 struct FaceInputOptions {

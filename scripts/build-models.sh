@@ -2,6 +2,7 @@
 # Regenerates the derived models shipped in models/ from the real annotations in shared/data,
 # through the expcap program (so the files are exactly what a user would build):
 #   models/shape_model_59.json         the tracker's 59-point shape model (PDM)
+#   models/caricature_eigenspace.json  the caricature's default eigenspaces (part shapes + arrangement)
 # Usage: scripts/build-models.sh [BUILD_DIR]   (EXPCAP_SHARED_DATA overrides ../shared/data)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -16,4 +17,6 @@ provenance="$count iBUG 68-point annotations of the LFPW training faces (300-W, 
 # 7 significant digits: far below annotation noise (1e-7 of a face), keeps each file small.
 "$bin" -q shape-model build "$faces" -o "$root/models/shape_model_59.json" --digits 7 \
   --provenance "$provenance"
-ls -l "$root/models/shape_model_59.json"
+"$bin" -q eigenspace build "$faces" -o "$root/models/caricature_eigenspace.json" --digits 7 \
+  --provenance "$provenance"
+ls -l "$root/models/shape_model_59.json" "$root/models/caricature_eigenspace.json"

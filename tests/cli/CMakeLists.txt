@@ -31,3 +31,8 @@ expcap_add_test(cli damaged_video SRCS damaged_video_cli_test.cc
   LINK expcap::capture expcap::landmarks expcap_opencv nlohmann_json::nlohmann_json)
 add_dependencies(cli_damaged_video expcap)
 target_compile_definitions(cli_damaged_video PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")
+# issue 8: eigenspace build/show and caricature
+expcap_add_test(cli caricature SRCS caricature_cli_test.cc
+  LINK expcap::caricature expcap::landmarks expcap::samples expcap_opencv nlohmann_json::nlohmann_json)
+add_dependencies(cli_caricature expcap)
+target_compile_definitions(cli_caricature PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")
