@@ -30,9 +30,10 @@ Affine2d RandomSimilarity(std::mt19937& rng, double max_translation = 300) {
 }
 
 Shape AddNoise(const Shape& s, double sigma, std::mt19937& rng) {
-  std::normal_distribution<double> n(0.0, sigma);
+  // Unit normal scaled by sigma: std::normal_distribution requires a positive deviation (sigma may be 0).
+  std::normal_distribution<double> n(0.0, 1.0);
   Shape out = s;
-  for (int i = 0; i < landmarks::kNumPoints; ++i) out[i] += Eigen::Vector2d(n(rng), n(rng));
+  for (int i = 0; i < landmarks::kNumPoints; ++i) out[i] += sigma * Eigen::Vector2d(n(rng), n(rng));
   return out;
 }
 

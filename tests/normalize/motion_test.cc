@@ -23,7 +23,8 @@ landmarks::ShapeSequence Recording(const samples::Person& person, samples::Expre
                                    const std::vector<double>& intensity, double sigma,
                                    uint64_t seed = 1) {
   std::mt19937 rng(static_cast<unsigned>(seed));
-  std::normal_distribution<double> noise(0.0, sigma);
+  // Unit normal scaled by sigma: std::normal_distribution requires a positive deviation (sigma may be 0).
+  std::normal_distribution<double> noise(0.0, 1.0);
   landmarks::ShapeSequence seq;
   seq.meta.fps = 25;
   seq.meta.source = "generated.mp4";
@@ -42,7 +43,7 @@ landmarks::ShapeSequence Recording(const samples::Person& person, samples::Expre
     f.shape = landmarks::Apply(head, face);
     if (sigma > 0) {
       for (int i = 0; i < landmarks::kNumPoints; ++i) {
-        f.shape[i] += Eigen::Vector2d(noise(rng), noise(rng));
+        f.shape[i] += sigma * Eigen::Vector2d(noise(rng), noise(rng));
       }
     }
     seq.frames.push_back(f);

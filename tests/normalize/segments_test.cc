@@ -28,7 +28,8 @@ landmarks::ShapeSequence LongRecording(const samples::Person& person,
                                        const std::vector<Episode>& episodes, int frames,
                                        double sigma_px) {
   std::mt19937 rng(3);
-  std::normal_distribution<double> noise(0.0, sigma_px);
+  // Unit normal scaled by sigma_px: std::normal_distribution requires a positive deviation.
+  std::normal_distribution<double> noise(0.0, 1.0);
   landmarks::ShapeSequence seq;
   seq.meta.fps = 25;
   for (int k = 0; k < frames; ++k) {
@@ -49,7 +50,7 @@ landmarks::ShapeSequence LongRecording(const samples::Person& person,
     head << 1.2 * std::cos(angle), -1.2 * std::sin(angle), 320 + 10 * std::sin(0.03 * k),
         1.2 * std::sin(angle), 1.2 * std::cos(angle), 240;
     f.shape = landmarks::Apply(head, face);
-    for (int i = 0; i < landmarks::kNumPoints; ++i) f.shape[i] += Eigen::Vector2d(noise(rng), noise(rng));
+    for (int i = 0; i < landmarks::kNumPoints; ++i) f.shape[i] += sigma_px * Eigen::Vector2d(noise(rng), noise(rng));
     seq.frames.push_back(f);
   }
   return seq;
