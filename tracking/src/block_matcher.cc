@@ -1,6 +1,8 @@
 #include "expcap/tracking/block_matcher.h"
 
 #include <algorithm>
+#include <array>
+#include <stdexcept>
 #include <cmath>
 #include <limits>
 
@@ -44,8 +46,8 @@ struct TemplateStats {
   double count = 0.0;  // sum of weights
 };
 
-TemplateStats StatsOf(const Patch& t) {
-  TemplateStats s;
+// Fills `s` (its buffer reused: no allocation once warm).
+void StatsOf(const Patch& t, TemplateStats& s) {
   const bool weighted = !t.weight.empty();
   double mean = 0.0, n = 0.0;
   for (size_t i = 0; i < t.px.size(); ++i) {
@@ -63,20 +65,27 @@ TemplateStats StatsOf(const Patch& t) {
   }
   s.norm = std::sqrt(sq);
   s.count = n;
-  return s;
 }
 
 // Evaluates the cost of placing the template at integer offsets of one window, caching results
 // so that descent strategies and the parabola fit never compute an offset twice.
 class CostSurface {
  public:
+  // Up to three surfaces are alive at once (a pyramid's coarse and fine level, and one in
+  // MatchBlockNear/RefineOffset after them): each takes one of per-thread buffer sets, so matching
+  // a block allocates nothing once the buffers have grown (perf: the allocations were 2-4 % of a
+  // tracking run). The template statistics are computed on the first cost evaluation only
+  // (RefineOffset's least-squares path evaluates none).
   CostSurface(const Patch& templ, const Patch& window, MatchCost cost)
       : t_(templ), w_(window), cost_(cost), radius_((window.size - templ.size) / 2),
-        side_(2 * radius_ + 1),
-        cache_(static_cast<size_t>(side_ * side_), std::numeric_limits<double>::quiet_NaN()),
-        ncc_(cache_.size(), 0.0) {
-    stats_ = StatsOf(t_);
+        side_(2 * radius_ + 1), buffers_(Acquire()), cache_(buffers_->cache), ncc_(buffers_->ncc),
+        stats_(buffers_->stats) {
+    cache_.assign(static_cast<size_t>(side_ * side_), std::numeric_limits<double>::quiet_NaN());
+    ncc_.assign(cache_.size(), 0.0);
   }
+  ~CostSurface() { buffers_->in_use = false; }
+  CostSurface(const CostSurface&) = delete;
+  CostSurface& operator=(const CostSurface&) = delete;
 
   int radius() const { return radius_; }
   int evaluations() const { return evaluations_; }
@@ -103,6 +112,10 @@ class CostSurface {
 
   void Evaluate(int dx, int dy, size_t k) {
     ++evaluations_;
+    if (!have_stats_) {
+      StatsOf(t_, stats_);
+      have_stats_ = true;
+    }
     const int b = t_.size;
     const int x0 = radius_ + dx, y0 = radius_ + dy;
     const float* tp = t_.px.data();
@@ -177,14 +190,32 @@ class CostSurface {
     return Ncc(t_, sub);
   }
 
+  struct Buffers {
+    std::vector<double> cache, ncc;
+    TemplateStats stats;
+    bool in_use = false;
+  };
+  static Buffers* Acquire() {
+    thread_local std::array<Buffers, 4> pool;
+    for (Buffers& b : pool) {
+      if (!b.in_use) {
+        b.in_use = true;
+        return &b;
+      }
+    }
+    throw std::logic_error("CostSurface: more than 4 alive on one thread");
+  }
+
   const Patch& t_;
   const Patch& w_;
   MatchCost cost_;
   int radius_;
   int side_;
-  std::vector<double> cache_;
-  std::vector<double> ncc_;
-  TemplateStats stats_;
+  Buffers* buffers_;
+  std::vector<double>& cache_;
+  std::vector<double>& ncc_;
+  TemplateStats& stats_;
+  bool have_stats_ = false;
   int evaluations_ = 0;
 };
 
@@ -277,7 +308,7 @@ Eigen::Vector2d LeastSquaresRefine(const Patch& templ, const Patch& window, Cost
   const double r = s.radius();
   thread_local std::vector<Eigen::Vector4f> jac;
   jac.resize(static_cast<size_t>(n));
-  Eigen::Matrix4d h = Eigen::Matrix4d::Zero();
+  Eigen::Matrix4f hf = Eigen::Matrix4f::Zero();  // float: 121 products of 8-bit magnitudes
   for (int v = 0; v < b; ++v) {
     for (int u = 0; u < b; ++u) {
       const int ul = std::max(u - 1, 0), ur = std::min(u + 1, b - 1);
@@ -287,9 +318,10 @@ Eigen::Vector2d LeastSquaresRefine(const Patch& templ, const Patch& window, Cost
       const float m = templ.weight.empty() ? 1.f : templ.weight[static_cast<size_t>(v * b + u)];
       const Eigen::Vector4f j = m * Eigen::Vector4f(gx, gy, -templ.at(u, v), -1.f);
       jac[static_cast<size_t>(v * b + u)] = j;
-      h.noalias() += (j * j.transpose()).cast<double>();
+      hf.noalias() += j * j.transpose();
     }
   }
+  const Eigen::Matrix4d h = hf.cast<double>();
   const Eigen::LDLT<Eigen::Matrix4d> solver(h);
   if (solver.info() != Eigen::Success) return ParabolaRefine(s, best);
   Eigen::Vector2d d(best.x(), best.y());
@@ -389,6 +421,22 @@ double SamplePatch(const cv::Mat& gray, const landmarks::Affine2d& image_from_pa
   }
   int outside = 0;
   float* dst = out->px.data();
+  if (inside && gray.cols > 1 && gray.rows > 1) {
+    // Every sample and its 2x2 neighbourhood inside: no clamping (the common case; perf: the
+    // sampling of windows and templates was the largest part of a tracked frame).
+    for (int v = 0; v < size; ++v) {
+      double x = bb * v + c, y = e * v + f;
+      for (int u = 0; u < size; ++u, x += a, y += d) {
+        const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+        const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+        const uint8_t* p = base + static_cast<size_t>(y0) * step + x0;
+        const float top = p[0] + fx * (p[1] - p[0]);
+        const float bot = p[step] + fx * (p[step + 1] - p[step]);
+        *dst++ = top + fy * (bot - top);
+      }
+    }
+    return 0.0;
+  }
   for (int v = 0; v < size; ++v) {
     double x = bb * v + c, y = e * v + f;
     for (int u = 0; u < size; ++u, x += a, y += d) {

@@ -2,13 +2,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <dlib/image_processing/frontal_face_detector.h>
 #include <dlib/opencv/cv_image.h>
+#include <dlib/serialize.h>
 #include <opencv2/imgproc.hpp>
 
+#include "expcap/base/data_path.h"
 #include "expcap/base/error.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/landmarks/scheme.h"
@@ -31,6 +35,27 @@ std::shared_ptr<const ShapeCascade> LoadShapePredictor(const std::filesystem::pa
                 " points, expected the 68-point iBUG model (shape_predictor_68_face_landmarks.dat)");
   }
   return model;
+}
+
+// dlib's frontal face detector: from frontal_face_detector.dat (written by the build,
+// tracking/src/write_face_detector_main.cc; ~5 ms to read) in the build's models folder or the
+// installed share/expcap, else decoded from dlib's compressed copy in its headers (0.3-0.4 s CPU).
+dlib::frontal_face_detector LoadFrontalFaceDetector() {
+  std::vector<std::filesystem::path> candidates = {EXPCAP_BUILD_MODELS_DIR};
+  for (const auto& dir : DataSearchPath()) candidates.push_back(dir);
+  for (const auto& dir : candidates) {
+    const std::filesystem::path file = dir / "frontal_face_detector.dat";
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(file, ec)) continue;
+    try {
+      dlib::frontal_face_detector d;
+      dlib::deserialize(file.string()) >> d;
+      if (d.num_detectors() > 0) return d;
+    } catch (const std::exception&) {
+      // Damaged or from another dlib: fall through to the embedded detector.
+    }
+  }
+  return dlib::get_frontal_face_detector();
 }
 
 void RequireImage(const cv::Mat& image, const char* what) {
@@ -56,13 +81,12 @@ void FaceDetectorOptions::Check() const {
 
 struct FaceLandmarkDetector::Impl {
   std::shared_ptr<const ShapeCascade> predictor;
-  // The HOG detector, made on the first detection: decoding dlib's embedded detector costs about
-  // 0.3 s CPU, which a run that never detects (given first points, no loss) should not pay. The
-  // decoded detector is kept process-wide; each object copies it (the copy holds the scratch).
+  // The HOG detector, made on the first detection (a run that never detects does not pay for
+  // it), kept process-wide; each object copies it (the copy holds the scratch).
   std::optional<dlib::frontal_face_detector> detector;
   dlib::frontal_face_detector& Detector() {
     if (!detector) {
-      static const dlib::frontal_face_detector decoded = dlib::get_frontal_face_detector();
+      static const dlib::frontal_face_detector decoded = LoadFrontalFaceDetector();
       detector = decoded;
     }
     return *detector;

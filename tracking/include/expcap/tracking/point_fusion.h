@@ -27,10 +27,13 @@ struct PointFusionOptions {
   double motion_noise_iod = 0.004;
   // Confidence floor in q (so a failed match does not make the variance infinite).
   double min_confidence = 0.2;
-  // Standard deviation of the fit per part (IOD units): dlib's frame-to-frame noise, larger on
-  // the jaw contour (no texture along it) than on the eye corners.
-  double fit_noise_iod = 0.012;
-  double fit_noise_jaw_iod = 0.02;
+  // Standard deviation of the fit per part (IOD units): the cascade's frame-to-frame noise,
+  // larger on the jaw contour (no texture along it) than on the eye corners. Measured with the
+  // sub-pixel fits of shape_cascade.h (annotated dev slice, bench/README.md): 0.004 / 0.006
+  // 1.175 % mean, 0.008 / 0.01 1.205 %, 0.012 / 0.02 (right for dlib's whole-pixel points)
+  // 1.261 %; jitter on still stretches fell with it (0.24 -> 0.21 % IOD; cap12 0.31 -> 0.25).
+  double fit_noise_iod = 0.004;
+  double fit_noise_jaw_iod = 0.006;
   // Variance of a point right after Reset (IOD units, as a standard deviation).
   double initial_sigma_iod = 0.01;
   // Block matching fails in bursts, not like Gaussian noise (a blink, a fast turn: a block

@@ -29,8 +29,9 @@ struct TrackVideoOptions {
   // Correction by an independent fit: every this many frames (0: off) the refitter (dlib's shape
   // predictor in the face box) fits the frame, and the fit is fused with the tracked points
   // (point_fusion.h): the blocks give the motion, the fit removes the drift. Every frame by
-  // default: annotated dev slice (bench/README.md) 1.27 % every frame, 1.40 % every 2nd, 1.51 %
-  // every 4th (dlib alone 1.29 %), and fits every 2nd frame leave a sawtooth (jitter above dlib's).
+  // default: annotated dev slice (bench/README.md, sub-pixel fits) 1.175 % every frame, 1.35 %
+  // every 2nd, 1.55 % every 4th (dlib every frame 1.32 %, its sub-pixel cascade alone 1.22 %),
+  // and fits every 2nd frame leave a sawtooth (jitter above dlib's).
   int refit_every = 1;
   // ... and also on a frame whose mean match confidence fell this much below its running mean.
   double refit_confidence_drop = 0.05;
