@@ -1,10 +1,10 @@
 // expcap caricature FACE... [--space SPACE.json] [--shape K] [--arrangement K] [--part mouth=K]
-//     [--hair IMAGE] -o OUT.svg|OUT.png|OUT.pdf [--csv OUT.csv] [--json]
+//     [--hair IMAGE] -o OUT.svg|OUT.png|OUT.pdf [--csv OUT.csv] [--json] [--sheet OUT.png]
 // The eigenspace caricature of a face (caricature/caricature.h, paper 3), drawn (viz/face_drawing.h).
 // One face: -o is the drawing. Several (a landmarks CSV of many images, several files, a folder):
 // -o is a folder that gets one drawing per face (<name>.<--format>), and --csv one row per input
 // row with the caricature's 59 points in the input's image pixels (same columns as the landmarks
-// CSV; a row without a face stays success=0).
+// CSV; a row without a face stays success=0). --sheet: a contact sheet like the paper's Fig. 2 b-e.
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -24,6 +24,7 @@
 #include "expcap/caricature/eigenspace.h"
 #include "expcap/caricature/hair.h"
 #include "expcap/landmarks/image_landmarks.h"
+#include "expcap/normalize/canonical.h"
 #include "expcap/viz/face_drawing.h"
 #include "face_inputs.h"
 #include "progress_bar.h"
@@ -44,6 +45,8 @@ struct CaricatureArgs {
   std::vector<std::string> parts;
   std::string rule = "sigma";
   std::string hair;
+  std::string sheet;
+  std::vector<double> sheet_intensities{2.0, 3.0};
   bool side_image = false;
   bool json = false;
   bool no_adjust = false;
@@ -91,6 +94,49 @@ viz::FaceDrawingExtras DrawingExtras(const car::Caricature& c, const lm::Shape& 
   return extras;
 }
 
+// One row of the --sheet (paper Fig. 2 b-e): the input, the eigenspace's mean face, and for each
+// intensity K the caricature with the shapes alone exaggerated (arrangement 1, Fig. 2 d) and with
+// shapes and arrangement (Fig. 2 e). Every cell of a row shares one page transform fitted on all
+// of them, so sizes and positions compare across the row. Faces in the input's image pixels.
+void AppendSheetRow(const lm::Shape& input, const std::string& label, const car::Eigenspace& space,
+                    const car::CaricatureOptions& options, const std::vector<double>& intensities,
+                    std::vector<cv::Mat>* frames, std::vector<std::string>* labels) {
+  std::vector<std::pair<lm::Shape, std::string>> cells;
+  cells.push_back({input, label});
+  const lm::Affine2d image_from_canonical =
+      lm::Inverse(normalize::TriangleCanonicalFromImage(input));
+  cells.push_back({lm::Apply(image_from_canonical, space.mean_face), "mean face"});
+  for (double k : intensities) {
+    car::CaricatureOptions o = options;
+    o.shape = k;
+    o.arrangement = 1.0;
+    cells.push_back({car::MakeCaricature(input, space, o).in_image, "shapes " + FormatNumber(k) + "x"});
+    o.arrangement = k;
+    cells.push_back({car::MakeCaricature(input, space, o).in_image,
+                     "+ arrangement " + FormatNumber(k) + "x"});
+  }
+  // The page transform of the row: the bounding box of every cell's points, as two corner points.
+  Eigen::Vector2d lo = input[0], hi = input[0];
+  for (const auto& [shape, _] : cells) {
+    for (int i = 0; i < lm::kNumPoints; ++i) {
+      lo = lo.cwiseMin(shape[i]);
+      hi = hi.cwiseMax(shape[i]);
+    }
+  }
+  lm::Shape box;
+  box[0] = lo;
+  box[1] = hi;
+  viz::FaceDrawingOptions drawing;
+  drawing.width_px = 256;
+  drawing.height_px = 256;
+  viz::FaceDrawingExtras extras;
+  extras.page_from_shape = viz::FitPageFromShape(box, drawing);
+  for (const auto& [shape, text] : cells) {
+    frames->push_back(viz::RenderFaceDrawing(shape, drawing, extras));
+    labels->push_back(text);
+  }
+}
+
 std::string UniqueName(const std::string& label, std::set<std::string>* used) {
   std::string base = label.empty() ? "face" : label;
   std::string name = base;
@@ -113,6 +159,16 @@ void RunCaricature(CaricatureArgs args, const GlobalFlags& flags) {
     RequireExtension(args.csv, {".csv"}, "--csv", "a .csv file");
     RequireOutputFolder(args.csv, "--csv");
     for (const auto& in : args.inputs) RequireNotAnInput(args.csv, in, "--csv", "input");
+  }
+  if (!args.sheet.empty()) {
+    RequireExtension(args.sheet, {".png", ".svg", ".pdf"}, "--sheet", "a .png, .svg or .pdf file");
+    RequireOutputFolder(args.sheet, "--sheet");
+    for (const auto& in : args.inputs) RequireNotAnInput(args.sheet, in, "--sheet", "input");
+    Require(!args.sheet_intensities.empty() && args.sheet_intensities.size() <= 6,
+            "--sheet-intensities: 1 to 6 intensities");
+    for (double k : args.sheet_intensities) {
+      Require(std::isfinite(k) && k >= 0 && k <= 10, "--sheet-intensities: each in 0..10");
+    }
   }
   std::optional<cv::Mat> hair_image;
   if (!args.hair.empty()) hair_image = ReadImage(args.hair, "--hair");
@@ -151,6 +207,8 @@ void RunCaricature(CaricatureArgs args, const GlobalFlags& flags) {
   std::vector<std::optional<Drawn>> drawn;
   nlohmann::ordered_json report = nlohmann::ordered_json::array();
   std::set<std::string> used;
+  std::vector<cv::Mat> sheet_frames;
+  std::vector<std::string> sheet_labels;
   int done = 0, failed = 0, adjusted = 0, left_broken = 0, backed_off = 0;
   for (const FaceInput& face : inputs.faces) {
     lm::ImageLandmarks row{face.image_column, false, lm::Shape()};
@@ -177,6 +235,10 @@ void RunCaricature(CaricatureArgs args, const GlobalFlags& flags) {
         if (c.intensity_scale < 1.0) ++backed_off;
         entry["output"] = d->output.string();
         entry["caricature"] = nlohmann::ordered_json::parse(car::CaricatureReport(c).dump());
+        if (!args.sheet.empty()) {
+          AppendSheetRow(face.shape_in_image, face.label, space, args.options, args.sheet_intensities,
+                         &sheet_frames, &sheet_labels);
+        }
         if (!c.adjustment.ok()) {
           // Only a face whose own annotation breaks the constraints beyond repair gets here (the
           // exaggeration is backed off to the input first); drawn, but never silently.
@@ -216,6 +278,13 @@ void RunCaricature(CaricatureArgs args, const GlobalFlags& flags) {
     if (d->side_image) extras.side_image_bgr = ReadImage(*d->side_image, "--side-image");
     viz::WriteFaceDrawing(d->caricature.in_image, drawing, d->output, extras);
     ++written;
+  }
+  if (!args.sheet.empty() && !sheet_frames.empty()) {
+    viz::ContactSheetOptions sheet;
+    sheet.columns = 2 + 2 * static_cast<int>(args.sheet_intensities.size());
+    sheet.cell_width_px = 200;
+    sheet.title = "caricatures: input, mean face, shapes only, shapes + arrangement";
+    viz::WriteContactSheet(sheet_frames, sheet_labels, args.sheet, sheet);
   }
   if (!args.csv.empty()) lm::WriteLandmarksCsv(rows, args.csv);
   if (args.json) {
@@ -264,6 +333,12 @@ void RegisterCaricature(CLI::App& app, const GlobalFlags& flags) {
   cmd->add_flag("--side-image", args->side_image, "Show the input photograph beside the drawing");
   cmd->add_option("--csv", args->csv,
                   "Also write the caricature's 59 points, image pixels (image,success,x_0..,y_0..)");
+  cmd->add_option("--sheet", args->sheet,
+                  "Also a contact sheet, one row per face: input, mean face, shapes only and shapes + "
+                  "arrangement at each --sheet-intensities (paper Fig. 2 b-e; .png, .svg, .pdf)");
+  cmd->add_option("--sheet-intensities", args->sheet_intensities, "Intensities K of the sheet's columns")
+      ->delimiter(',')
+      ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print the report (size ratios, factors, adjustments) as JSON");
   cmd->add_option("--frame", args->frame, "Frame index of a track file (default: the first successful)");
   cmd->add_option("--format", args->format, "Drawing format in batch mode: svg, png or pdf")

@@ -104,6 +104,22 @@ step 7 "the face says こんにちは with sound (mouth shapes of its own mouth,
 "$BIN" -q speak "$FACE" --text "こんにちは" -o "$SPEAK/konnichiwa.mp4" --csv "$SPEAK/konnichiwa.csv" \
   --cues "$SPEAK/konnichiwa.cues.json" --sheet "$SPEAK/mouth_shapes.png" | sed 's/^/   /'
 
+# --- Step 8: caricatures of generated faces (paper 3, Fig. 2 b-e) ---------------------------------
+# The eigenspaces of a population of 40 generated people (their neutral faces), then caricatures of
+# the demo's people against that population: a contact sheet per face of the input, the mean face,
+# the shapes alone exaggerated (Fig. 2 d) and shapes + arrangement (Fig. 2 e) at 2x and 3x; drawings
+# (SVG) at the default intensities with the shipped eigenspace (811 real faces) beside them.
+CAR="$OUT/caricature"
+mkdir -p "$CAR"
+step 8 "eigenspace of 40 generated faces, caricatures of the demo's people -> $CAR"
+"$BIN" -q synth -o "$CAR/people" --people 40 --expressions neutral --frames 1 --width 320 --height 240 \
+  --iod 60 --head-motion 0 --seed 11 > /dev/null
+"$BIN" -q eigenspace build "$CAR"/people/p*_neutral.truth.csv -o "$CAR/population_space.json"
+"$BIN" -q eigenspace show "$CAR/population_space.json" --picture "$CAR/population_space.png" | sed -n '4,12s/^/   /p'
+"$BIN" -q caricature "$SYNTH"/p*_neutral.truth.csv "$FACE" --space "$CAR/population_space.json" \
+  -o "$CAR/drawings" --format png --sheet "$CAR/sheet.png" --sheet-intensities 2,3 --csv "$CAR/caricatures.csv"
+"$BIN" caricature "$SYNTH"/p*_neutral.truth.csv "$FACE" -o "$CAR/shipped" --csv "$CAR/shipped.csv" 2>&1 | grep -v '% (' | sed 's/^/   /'
+
 echo
 echo "== Demo finished in $(( $(date +%s) - START )) s. Results:"
 echo "   videos and ground truth: $SYNTH/ (manifest: $SYNTH/manifest.json)"
@@ -112,4 +128,5 @@ echo "   tracks, scores, overlay video and error plot: $TRACK/ (p00_happiness.ov
 echo "   normalised motion, segments and plots: $MOTION/"
 echo "   expression library: $DB (export $LIB/expressions.json), average plots $LIB/*.average.png"
 echo "   retargeted expressions: $RT/*.mp4 and $RT/*.apex.png"
+echo "   caricatures: contact sheet $CAR/sheet.png, eigenspace $CAR/population_space.png, drawings $CAR/shipped/*.svg"
 echo "   speech: $SPEAK/konnichiwa.mp4 (with sound), cues $SPEAK/konnichiwa.cues.json, shapes $SPEAK/mouth_shapes.png"

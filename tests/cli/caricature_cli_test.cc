@@ -175,7 +175,7 @@ TEST(CaricatureCli, OwnEigenspaceAndLandmarksCsvBatchKeepRowsInOrder) {
   const auto r = RunCommand(Bin() + " caricature " + (dir / "in.csv").string() + " --space " +
                             (dir / "space.json").string() + " --shape 3 --arrangement 2 -o " +
                             (dir / "drawings").string() + " --format png --csv " + (dir / "out.csv").string() +
-                            " --json");
+                            " --json --sheet " + (dir / "sheet.png").string() + " --sheet-intensities 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const car::Eigenspace space = car::LoadEigenspace(dir / "space.json");
   car::CaricatureOptions options;
@@ -195,6 +195,11 @@ TEST(CaricatureCli, OwnEigenspaceAndLandmarksCsvBatchKeepRowsInOrder) {
   const auto j = nlohmann::json::parse(r.out);
   ASSERT_EQ(j.size(), rows.size());
   EXPECT_EQ(j[2]["error"], "no face");
+  // The sheet: one row of four cells (input, mean, shapes 2x, + arrangement 2x) per drawn face.
+  const cv::Mat sheet = cv::imread((dir / "sheet.png").string());
+  ASSERT_FALSE(sheet.empty());
+  EXPECT_GT(sheet.rows, 4 * 200);
+  EXPECT_LT(sheet.cols, 5 * 200 + 6 * 12);
 }
 
 TEST(CaricatureCli, ImageThroughTheLandmarkerIsCloseToTheTruthsCaricature) {
@@ -308,6 +313,9 @@ TEST(CaricatureCli, BadInputIsOneLineErrorAndNothingIsWritten) {
   ExpectOneLineError(RunCommand(Bin() + " caricature " + (dir / "good.pts").string() + " -o " +
                                 (dir / "c.txt").string()),
                      ".svg");
+  ExpectOneLineError(RunCommand(Bin() + " caricature " + (dir / "good.pts").string() + out + " --sheet " +
+                                (dir / "s.jpg").string()),
+                     "--sheet");
   nothing_written();
   // The input is never overwritten.
   auto read = [](const fs::path& p) {
