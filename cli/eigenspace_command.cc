@@ -47,7 +47,8 @@ void RunBuild(const BuildArgs& args, const GlobalFlags& flags) {
   RequireExtension(args.output, {".json"}, "-o", "a .json file");
   RequireOutputFolder(args.output, "-o");
   for (const auto& in : args.inputs) RequireNotAnInput(args.output, in, "-o", "input");
-  Require(args.digits >= 0 && args.digits <= 17, "--digits must be in 0..17");
+  Require(args.digits == 0 || (args.digits >= 4 && args.digits <= 17),
+          "--digits must be 0 (exact) or in 4..17");
   car::EigenspaceOptions options;
   options.max_components = args.max_components;
   options.Check();

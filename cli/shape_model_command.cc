@@ -37,7 +37,9 @@ void RunBuild(const ShapeModelArgs& args, const GlobalFlags& flags) {
   options.pca.max_components = args.max_components;
   options.pca.max_explained_fraction = args.explained;
   options.Check();
-  Require(args.digits >= 0 && args.digits <= 17, "--digits must be in 0..17");
+  // Fewer than 4 digits round a PCA beyond what its reader accepts (variances over the total).
+  Require(args.digits == 0 || (args.digits >= 4 && args.digits <= 17),
+          "--digits must be 0 (exact) or in 4..17");
 
   ProgressBar bar("reading faces", flags.quiet);
   const FaceInputs faces = ReadFaceInputs(args.inputs, in_options, bar.AsCallback());

@@ -6,9 +6,12 @@
 #include <fstream>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "expcap/averaging/expression.h"
 #include "expcap/batch/manifest.h"
 #include "expcap/capture/video_reader.h"
+#include "expcap/caricature/eigenspace.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/library/exchange.h"
 #include "expcap/normalize/motion.h"
@@ -150,6 +153,17 @@ void BatchManifest(const uint8_t* data, size_t size) {
   batch::ReadManifest(path);
 }
 
+// The caricature eigenspace file (caricature/src/eigenspace.cc, `--space`): an accepted file
+// written exactly (0 digits) and read back must give the same text again.
+void EigenspaceJson(const uint8_t* data, size_t size) {
+  const auto path = WriteInput(data, size, "input.json");
+  const caricature::Eigenspace space = caricature::LoadEigenspace(path);
+  const std::string once = caricature::EigenspaceToJson(space).dump();
+  const std::string twice = caricature::EigenspaceToJson(
+      caricature::EigenspaceFromJson(nlohmann::json::parse(once), "written.json")).dump();
+  if (once != twice) Broken("eigenspace JSON text not stable under a round trip");
+}
+
 }  // namespace
 
 const std::vector<ReaderTarget>& ReaderTargets() {
@@ -158,7 +172,7 @@ const std::vector<ReaderTarget>& ReaderTargets() {
       {"pts", &Pts},                   {"motion_json", &MotionJson},
       {"expression_json", &ExpressionJson}, {"library_json", &LibraryJson},
       {"library_csv", &LibraryCsv},    {"video", &Video},
-      {"batch_manifest", &BatchManifest},
+      {"batch_manifest", &BatchManifest}, {"eigenspace_json", &EigenspaceJson},
   };
   return targets;
 }

@@ -11,7 +11,7 @@ BIN=$1
 OUT=$2
 W=$OUT/.work
 rm -rf "$OUT"
-mkdir -p "$W" "$OUT"/{track_csv,shapes_json,pts,motion_json,expression_json,library_json,library_csv,video,batch_manifest}
+mkdir -p "$W" "$OUT"/{track_csv,shapes_json,pts,motion_json,expression_json,library_json,library_csv,video,batch_manifest,eigenspace_json}
 x() { "$BIN" -q "$@" > /dev/null; }
 small=(--width 80 --height 80 --iod 20)
 x synth -o "$W/clip" --people 2 --expressions happiness --frames 8 "${small[@]}" --seed 1
@@ -59,6 +59,10 @@ done > "$OUT/library_csv/library.txt"
 } > "$OUT/batch_manifest/manifest.csv"
 printf '0/2\nvideo,person,expression\nclip/p01_happiness.mp4,p01,happiness\n' \
   > "$OUT/batch_manifest/shard.csv"
+
+# A caricature eigenspace (`expcap eigenspace build`) of a few generated faces.
+x synth -o "$W/people" --people 5 --expressions neutral --frames 1 "${small[@]}" --head-motion 0 --seed 3
+x eigenspace build "$W"/people/p*_neutral.truth.csv -o "$OUT/eigenspace_json/space.json" --digits 6
 
 v=$OUT/video
 cp "$clip.mp4" "$v/synth.mp4"

@@ -33,7 +33,7 @@ while [ $# -gt 0 ]; do
 done
 JOBS=${JOBS:-$(nproc)}
 TARGETS=(track_csv shapes_json pts motion_json expression_json library_json library_csv video
-         batch_manifest)
+         batch_manifest eigenspace_json)
 if [ -n "$ONLY" ]; then IFS=, read -r -a TARGETS <<< "$ONLY"; fi
 
 # --- build -------------------------------------------------------------------------------------

@@ -360,7 +360,10 @@ Pca Pca::FromJson(const nlohmann::json& j, const std::string& where) {
     Require(c == 0 || pca.variances_[c] <= pca.variances_[c - 1] * (1.0 + 1e-9),
             where + ".variances: not in decreasing order");
   }
-  Require(pca.variances_.sum() <= pca.total_variance_ * (1.0 + 1e-6) + 1e-300,
+  // Rounded files (ToJson with d significant digits) round each variance and the total by up to
+  // 5 10^-d relative, so with every component kept the sum may exceed the total by that much:
+  // 1e-3 admits d >= 4 (the writers refuse fewer digits).
+  Require(pca.variances_.sum() <= pca.total_variance_ * (1.0 + 1e-3) + 1e-300,
           where + ".variances: sum exceeds total_variance");
   const auto& comps = Member(j, "components", where);
   Require(comps.is_array() && static_cast<Eigen::Index>(comps.size()) == m,

@@ -12,7 +12,9 @@
 
 #include "expcap/base/error.h"
 #include "expcap/capture/video_writer.h"
+#include "expcap/caricature/eigenspace.h"
 #include "expcap/landmarks/formats.h"
+#include "expcap/samples/synthetic.h"
 #include "fuzz_readers.h"
 #include "test_support.h"
 
@@ -101,6 +103,13 @@ TEST(FuzzRegressions, WellFormedFilesAreAccepted) {
   for (int k = 0; k < 5; ++k) writer->Write(cv::Mat(48, 64, CV_8UC3, cv::Scalar(40 * k, 90, 200)));
   writer->Close();
   EXPECT_NO_THROW(Read("video", ReadBytes(dir / "v.mp4")));
+
+  // A caricature eigenspace as `expcap eigenspace build --digits 6` writes it (rounded: the reader
+  // re-orthonormalises, and the exact text of that must then be stable).
+  std::vector<landmarks::Shape> faces;
+  for (int i = 0; i < 6; ++i) faces.push_back(samples::MakePerson(i, 10 + static_cast<uint64_t>(i)).neutral_in_face);
+  caricature::SaveEigenspace(caricature::BuildEigenspace(faces), dir / "space.json", 6);
+  EXPECT_NO_THROW(Read("eigenspace_json", ReadBytes(dir / "space.json")));
 }
 
 }  // namespace
