@@ -13,7 +13,7 @@ if(EXPCAP_BUILD_FUZZ)
   add_custom_target(fuzzers)
   # One binary a reader, fuzz_<name>; the names are those of ReaderTargets() in fuzz_readers.cc.
   foreach(name track_csv shapes_json pts motion_json expression_json library_json library_csv video
-          batch_manifest eigenspace_json)
+          batch_manifest landmarks_csv shape_model_json eigenspace_json)
     add_executable(fuzz_${name} fuzz_main.cc)
     target_link_libraries(fuzz_${name} PRIVATE expcap_fuzz_readers)
     target_compile_definitions(fuzz_${name} PRIVATE EXPCAP_FUZZ_TARGET="${name}")

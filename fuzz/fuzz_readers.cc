@@ -13,6 +13,8 @@
 #include "expcap/capture/video_reader.h"
 #include "expcap/caricature/eigenspace.h"
 #include "expcap/landmarks/formats.h"
+#include "expcap/landmarks/image_landmarks.h"
+#include "expcap/landmarks/shape_model.h"
 #include "expcap/library/exchange.h"
 #include "expcap/normalize/motion.h"
 #include "fuzz_input.h"
@@ -60,7 +62,7 @@ std::string Text(const uint8_t* data, size_t size) {
 }
 
 // Track CSV; the same reader sees the image landmarks CSV of `expcap landmarks` (it must refuse
-// it: expcap has no reader of that format, which is output only).
+// it: that format has its own reader, landmarks_csv below).
 void TrackCsv(const uint8_t* data, size_t size) {
   const auto path = WriteInput(data, size, "input.csv");
   const ShapeSequence s = landmarks::ReadTrackCsv(path);
@@ -153,6 +155,35 @@ void BatchManifest(const uint8_t* data, size_t size) {
   batch::ReadManifest(path);
 }
 
+// The image landmarks CSV of `expcap landmarks` and `expcap caricature --csv`
+// (landmarks/image_landmarks.h): accepted rows survive a write/read round trip bit for bit.
+void LandmarksCsv(const uint8_t* data, size_t size) {
+  const auto path = WriteInput(data, size, "input.csv");
+  ExpectResultOrError([&] { landmarks::IsLandmarksCsv(path); });
+  const std::vector<landmarks::ImageLandmarks> rows = landmarks::ReadLandmarksCsv(path);
+  const auto out = ScratchDir() / "written.csv";
+  landmarks::WriteLandmarksCsv(rows, out);
+  const std::vector<landmarks::ImageLandmarks> again = landmarks::ReadLandmarksCsv(out);
+  if (again.size() != rows.size()) Broken("row count changed by a round trip");
+  for (size_t i = 0; i < rows.size(); ++i) {
+    if (again[i].image != rows[i].image || again[i].success != rows[i].success)
+      Broken("image name or success changed by a round trip");
+    CheckSameShape(rows[i].shape, again[i].shape);
+  }
+}
+
+// The point-distribution model file (`expcap shape-model build`, models/shape_model_59.json):
+// an accepted model saves and loads to the same JSON text.
+void ShapeModelJson(const uint8_t* data, size_t size) {
+  const auto path = WriteInput(data, size, "model.json");
+  const landmarks::PointDistributionModel m = landmarks::PointDistributionModel::Load(path);
+  const std::string text = m.ToJson().dump();
+  const auto out = ScratchDir() / "written.json";
+  m.Save(out);
+  if (landmarks::PointDistributionModel::Load(out).ToJson().dump() != text)
+    Broken("shape model JSON not stable under a round trip");
+}
+
 // The caricature eigenspace file (caricature/src/eigenspace.cc, `--space`): an accepted file
 // written exactly (0 digits) and read back must give the same text again.
 void EigenspaceJson(const uint8_t* data, size_t size) {
@@ -172,7 +203,8 @@ const std::vector<ReaderTarget>& ReaderTargets() {
       {"pts", &Pts},                   {"motion_json", &MotionJson},
       {"expression_json", &ExpressionJson}, {"library_json", &LibraryJson},
       {"library_csv", &LibraryCsv},    {"video", &Video},
-      {"batch_manifest", &BatchManifest}, {"eigenspace_json", &EigenspaceJson},
+      {"batch_manifest", &BatchManifest}, {"landmarks_csv", &LandmarksCsv},
+      {"shape_model_json", &ShapeModelJson}, {"eigenspace_json", &EigenspaceJson},
   };
   return targets;
 }

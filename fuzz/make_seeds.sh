@@ -11,7 +11,7 @@ BIN=$1
 OUT=$2
 W=$OUT/.work
 rm -rf "$OUT"
-mkdir -p "$W" "$OUT"/{track_csv,shapes_json,pts,motion_json,expression_json,library_json,library_csv,video,batch_manifest,eigenspace_json}
+mkdir -p "$W" "$OUT"/{track_csv,shapes_json,pts,motion_json,expression_json,library_json,library_csv,video,batch_manifest,landmarks_csv,shape_model_json,eigenspace_json}
 x() { "$BIN" -q "$@" > /dev/null; }
 small=(--width 80 --height 80 --iod 20)
 x synth -o "$W/clip" --people 2 --expressions happiness --frames 8 "${small[@]}" --seed 1
@@ -63,6 +63,18 @@ printf '0/2\nvideo,person,expression\nclip/p01_happiness.mp4,p01,happiness\n' \
 # A caricature eigenspace (`expcap eigenspace build`) of a few generated faces.
 x synth -o "$W/people" --people 5 --expressions neutral --frames 1 "${small[@]}" --head-motion 0 --seed 3
 x eigenspace build "$W"/people/p*_neutral.truth.csv -o "$OUT/eigenspace_json/space.json" --digits 6
+# An image landmarks CSV as `expcap landmarks` writes it: two faces from the truth (an image name
+# with a comma, quoted) and an image without a face (success 0, empty coordinates).
+awk -F, 'NR == 1 { printf "image,success"; for (i = 0; i < 59; i++) printf ",x_%d", i;
+                   for (i = 0; i < 59; i++) printf ",y_%d", i; print "" }
+         NR > 1 && NR < 4 { printf "\"frame %d, synth.png\",1", NR;
+                            for (i = 0; i < 118; i++) printf ",%s", $(5 + i); print "" }
+         END { printf "blank.png,0"; for (i = 0; i < 118; i++) printf ","; print "" }' \
+  "$clip.truth.csv" > "$OUT/landmarks_csv/faces.csv"
+if [ -f "$W/landmarks.csv" ]; then cp "$W/landmarks.csv" "$OUT/landmarks_csv/landmarks.csv"; fi
+
+# A shape model (`expcap shape-model build`) of the same generated faces.
+x shape-model build "$W"/people/p*_neutral.truth.csv --digits 6 -o "$OUT/shape_model_json/model.json"
 
 v=$OUT/video
 cp "$clip.mp4" "$v/synth.mp4"

@@ -14,6 +14,8 @@
 #include "expcap/capture/video_writer.h"
 #include "expcap/caricature/eigenspace.h"
 #include "expcap/landmarks/formats.h"
+#include "expcap/landmarks/image_landmarks.h"
+#include "expcap/landmarks/shape_model.h"
 #include "expcap/samples/synthetic.h"
 #include "fuzz_readers.h"
 #include "test_support.h"
@@ -98,6 +100,17 @@ TEST(FuzzRegressions, WellFormedFilesAreAccepted) {
   EXPECT_NO_THROW(Read("shapes_json", ReadBytes(dir / "t.json")));
   landmarks::WritePts(seq.frames[0].shape, dir / "t.pts");
   EXPECT_NO_THROW(Read("pts", ReadBytes(dir / "t.pts")));
+
+  std::vector<landmarks::ImageLandmarks> rows(2);
+  rows[0] = {"a, b.png", true, seq.frames[0].shape};
+  rows[1].image = "blank.png";
+  landmarks::WriteLandmarksCsv(rows, dir / "l.csv");
+  EXPECT_NO_THROW(Read("landmarks_csv", ReadBytes(dir / "l.csv")));
+
+  std::vector<landmarks::Shape> people;  // five generated people's neutral faces
+  for (int j = 1; j <= 5; ++j) people.push_back(samples::MakePerson(j, 40 + j).neutral_in_face);
+  landmarks::PointDistributionModel::Build(people).Save(dir / "m.json");
+  EXPECT_NO_THROW(Read("shape_model_json", ReadBytes(dir / "m.json")));
 
   auto writer = capture::VideoWriter::Open(dir / "v.mp4", 64, 48);
   for (int k = 0; k < 5; ++k) writer->Write(cv::Mat(48, 64, CV_8UC3, cv::Scalar(40 * k, 90, 200)));
