@@ -185,9 +185,19 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
     dlib_options.redetect_every = a.dlib_detect_every;
     // The per-frame baseline returns the whole sequence (tracking/dlib_tracker.h); its records
     // are then streamed out like the block tracker's.
-    const landmarks::ShapeSequence seq =
-        tracking::DlibTrackVideo(*source, *get_detector(true), dlib_options, bar.AsCallback());
+    tracking::DlibTrackStats dlib_stats;
+    const landmarks::ShapeSequence seq = tracking::DlibTrackVideo(
+        *source, *get_detector(true), dlib_options, bar.AsCallback(), &dlib_stats);
     bar.Finish();
+    if (!flags.quiet) {
+      std::fprintf(stderr,
+                   "track: %lld frames, face on %lld, %lld detections; contour crossings on %lld "
+                   "frames\n",
+                   static_cast<long long>(dlib_stats.frames),
+                   static_cast<long long>(dlib_stats.face_found),
+                   static_cast<long long>(dlib_stats.detections),
+                   static_cast<long long>(dlib_stats.crossing_frames));
+    }
     for (const landmarks::FrameRecord& r : seq.frames) write_record(r);
     if (overlay) {
       // The baseline keeps no frames: read the video again for the overlay.
@@ -226,7 +236,8 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
       std::fprintf(stderr,
                    "track: %lld frames, %lld tracked, %lld lost, %lld re-acquired; "
                    "matching %.3f ms/frame, segmentation %.3f ms/frame, %lld refits (%lld on a "
-                   "confidence drop; %.3f ms/frame)\n",
+                   "confidence drop; %.3f ms/frame); contour crossings on %lld frames (%lld "
+                   "repaired, %lld written as failed)\n",
                    static_cast<long long>(stats.frames), static_cast<long long>(stats.tracked),
                    static_cast<long long>(stats.lost),
                    static_cast<long long>(stats.reacquisitions),
@@ -234,7 +245,10 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
                    stats.segment_ms / std::max<int64_t>(1, stats.frames),
                    static_cast<long long>(stats.refits),
                    static_cast<long long>(stats.refits_on_drop),
-                   stats.refit_ms / std::max<int64_t>(1, stats.frames));
+                   stats.refit_ms / std::max<int64_t>(1, stats.frames),
+                   static_cast<long long>(stats.crossing_frames),
+                   static_cast<long long>(stats.crossing_repaired),
+                   static_cast<long long>(stats.crossing_marked));
     }
   }
   // The overlay first: its encoder flush is the step most likely to fail.

@@ -8,6 +8,7 @@
 
 #include "expcap/base/error.h"
 #include "expcap/capture/skin_segmentation.h"
+#include "expcap/landmarks/shape_checks.h"
 
 namespace expcap::tracking {
 namespace {
@@ -148,6 +149,7 @@ landmarks::ShapeSequence DlibTrackVideo(capture::FrameSource& source, FaceLandma
       for (Eigen::Vector2d& p : rec.shape.points) p = (p.array() + 0.5).floor().matrix();
       previous = rec.shape;
       ++local.face_found;
+      if (!lm::FindContourCrossings(rec.shape).empty()) ++local.crossing_frames;
     } else {
       rec.success = false;
       rec.confidence = 0.0;

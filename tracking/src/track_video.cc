@@ -7,6 +7,7 @@
 
 #include "expcap/base/error.h"
 #include "expcap/capture/skin_segmentation.h"
+#include "expcap/landmarks/shape_checks.h"
 #include "expcap/tracking/point_fusion.h"
 
 namespace expcap::tracking {
@@ -178,8 +179,19 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
   first_step.shape_in_image = first;
   first_step.point_confidence.fill(1.0);
   first_step.confidence = 1.0;
+  if (!landmarks::FindContourCrossings(first).empty()) {
+    // Given or detected points that no face has: tracked from, but not written as good.
+    ++stats.crossing_frames;
+    ++stats.crossing_marked;
+    first_step.success = false;
+    first_step.confidence = 0.0;
+  }
   observer(frame, RecordOf(frame, first_step));
-  ++stats.tracked;
+  if (first_step.success) {
+    ++stats.tracked;
+  } else {
+    ++stats.lost;
+  }
   ReportProgress(progress, 1, total);
 
   int64_t lost_for = 0;  // consecutive lost frames
@@ -189,6 +201,7 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
             "video '" + info.path + "': frame " + std::to_string(frame.index) +
                 " is not 8-bit BGR");
     TrackStep step;
+    bool marked = false;  // tracked, but the shape failed the contour check: written as failed
     if (!tracker.lost()) {
       const auto t0 = Clock::now();
       step = tracker.Track(frame.bgr);
@@ -217,22 +230,51 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
         const bool slipping = step.confidence < mean_confidence - options.refit_confidence_drop;
         mean_confidence += 0.1 * (step.confidence - mean_confidence);
         if (slipping) ++stats.refits_on_drop;
-        if (refit && options.refit_every > 0 && (since_fit >= options.refit_every || slipping)) {
+        const landmarks::Shape tracked = step.shape_in_image;  // the blocks' result alone
+        std::optional<landmarks::Shape> target;  // this frame's fit, in the track's convention
+        const auto fit_now = [&] {
           const auto t1 = Clock::now();
           const auto fit = refit(frame.bgr, step.shape_in_image);
           stats.refit_ms += MsSince(t1);
           ++stats.refits;
           since_fit = 0;
-          if (fit && fit->AllFinite()) {
-            fusion.Update(tracker.FitTarget(*fit));
+          if (fit && fit->AllFinite()) target = tracker.FitTarget(*fit);
+        };
+        if (refit && options.refit_every > 0 && (since_fit >= options.refit_every || slipping)) {
+          fit_now();
+          if (target) {
+            fusion.Update(*target);
             tracker.SetShape(frame.bgr, fusion.shape());
             step.shape_in_image = tracker.last_shape_in_image();
+          }
+        }
+        // Contour check: a part folded over itself or across another (a block slid onto the
+        // wrong edge, or a fit gone wrong) is repaired by the first sound one of the fit alone
+        // and the blocks alone; when neither is sound the frame is marked failed. The tracker
+        // goes on from the repaired (or its own) points.
+        if (!landmarks::FindContourCrossings(step.shape_in_image).empty()) {
+          ++stats.crossing_frames;
+          if (!target && refit) fit_now();
+          std::optional<landmarks::Shape> sound;
+          if (target && landmarks::FindContourCrossings(*target).empty()) {
+            sound = *target;
+          } else if (landmarks::FindContourCrossings(tracked).empty()) {
+            sound = tracked;
+          }
+          if (sound) {
+            ++stats.crossing_repaired;
+            fusion.Reset(*sound);
+            tracker.SetShape(frame.bgr, *sound);
+            step.shape_in_image = tracker.last_shape_in_image();
+          } else {
+            ++stats.crossing_marked;
+            marked = true;
           }
         }
       }
       if (!step.success) lost_for = 0;
     }
-    if (!step.success) {
+    if (!step.success && !marked) {
       // Lost (this frame or before): re-detect every few frames.
       const bool try_now = redetect && (lost_for % options.redetect_every == 0);
       ++lost_for;
@@ -247,8 +289,18 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
           since_fit = 0;
           ++stats.reacquisitions;
           lost_for = 0;
+          if (!landmarks::FindContourCrossings(step.shape_in_image).empty()) {
+            ++stats.crossing_frames;
+            ++stats.crossing_marked;
+            marked = true;
+          }
         }
       }
+    }
+    if (marked) {
+      // The tracker goes on from its points, but they are not written as a good shape.
+      step.success = false;
+      step.confidence = 0.0;
     }
     if (step.success) {
       ++stats.tracked;

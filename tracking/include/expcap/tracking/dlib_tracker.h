@@ -36,6 +36,9 @@ struct DlibTrackStats {
   int64_t detections = 0;    // frames on which the HOG detector ran
   int64_t refits = 0;        // predictor-only refits tried (a rejected one is followed by detection)
   int64_t face_found = 0;    // frames with success = true
+  // Frames whose points have a part contour crossing itself or another part
+  // (landmarks/shape_checks.h); counted, not changed: this is the baseline.
+  int64_t crossing_frames = 0;
   double detect_ms = 0.0;    // total wall time in detection (detector + predictor), ms
   double refit_ms = 0.0;     // total wall time in predictor-only refits, ms
 };

@@ -53,6 +53,14 @@ struct TrackVideoStats {
   int64_t segment_lost = 0;    // frames the segmentation declared lost
   int64_t refits = 0;          // refitter calls
   int64_t refits_on_drop = 0;  // frames whose confidence drop asked for a fit
+  // Contour check on every tracked frame (landmarks/shape_checks.h: a part contour crossing
+  // itself or another part is a shape no face has): frames whose shape crossed, of them those
+  // repaired (written with the fit's points, or the blocks' when the fit crossed), and those
+  // marked failed (success = false: no sound shape; also a crossing first shape). A crossing
+  // shape is never written as good.
+  int64_t crossing_frames = 0;
+  int64_t crossing_repaired = 0;
+  int64_t crossing_marked = 0;
   bool segmentation_used = false;
   double track_ms = 0, segment_ms = 0, redetect_ms = 0, refit_ms = 0;  // wall time per stage, total, ms
 };
