@@ -7,7 +7,9 @@
 #  - the real clips (../shared/data/videos): against dlib on every frame (bench/vs_reference.py:
 #    mean, p95, max, > 10 %, jitter of the stable points on still stretches);
 #  - generated clips with head turns, blinks, talking and motion blur, against their exact truth
-#    (expcap compare), from the true first frame and from --init auto.
+#    (expcap compare), from the true first frame and from --init auto;
+#  - per clip, the frames with a part contour crossing itself or another part (expcap: found,
+#    repaired, written as failed; dlib: found), from the track command's summary.
 # CPU time, not wall time: the bench machine is shared (2 cores, other builds), and the ratio of
 # CPU times is what stays put. Nothing is committed; everything goes to a temporary folder.
 #   bench/compare.sh [BUILD_DIR] [OUT_DIR]
@@ -36,9 +38,11 @@ run_all() {
   dec=$(cpu ffmpeg -v error -threads 1 -i "$video" -f null -)
   probe=$(cpu "$expcap" -q probe --count "$video")
   t_def=$(cpu "$expcap" track "$video" --init auto -o "$out/$name.expcap.json" --csv "$out/$name.expcap.csv")
-  local stats
+  local stats cross cross_d1
   stats=$(grep -o "[0-9]* refits" "$out/stderr.txt" | head -1)
-  t_d1=$(cpu "$expcap" -q track "$video" --tracker dlib --dlib-detect-every 1 -o "$out/$name.dlib1.json" --csv "$out/$name.dlib1.csv")
+  cross=$(grep -o "contour crossings on .*" "$out/stderr.txt" | head -1)
+  t_d1=$(cpu "$expcap" track "$video" --tracker dlib --dlib-detect-every 1 -o "$out/$name.dlib1.json" --csv "$out/$name.dlib1.csv")
+  cross_d1=$(grep -o "contour crossings on [0-9]* frames" "$out/stderr.txt" | head -1)
   t_d10=$(cpu "$expcap" -q track "$video" --tracker dlib --dlib-detect-every 10 -o "$out/$name.dlib10.json" --csv "$out/$name.dlib10.csv")
   t_lk=$(cpu "$lk" "$video" "$out/$name.lk.csv")
   echo "$name: $frames frames; CPU s (x decode, ms/frame): decode $dec, probe $probe;" \
@@ -46,6 +50,7 @@ run_all() {
     "dlib every frame $t_d1 ($(awk -v a="$t_d1" -v b="$dec" -v n="$frames" 'BEGIN {printf "%.1fx, %.2f", a/b, 1000*a/n}'))," \
     "dlib detect/10 $t_d10 ($(awk -v a="$t_d10" -v b="$dec" -v n="$frames" 'BEGIN {printf "%.1fx, %.2f", a/b, 1000*a/n}'))," \
     "LK $t_lk ($(awk -v a="$t_lk" -v b="$dec" -v n="$frames" 'BEGIN {printf "%.1fx, %.2f", a/b, 1000*a/n}'))"
+  echo "$name: expcap $cross; dlib every frame $cross_d1"
 }
 
 echo "== bench/compare.sh $(date -u +%FT%TZ), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg), $(git -C "$here" rev-parse --short HEAD)"
