@@ -15,16 +15,18 @@
 #include "expcap/base/error.h"
 
 namespace expcap::tracking {
-namespace {
 
 // dlib's serialisation (dlib/serialize.h): an integer is a control byte (low 4 bits: the number
 // of bytes that follow, little-endian; bit 7: negative, for signed types) and its bytes; a float
 // is a signed int64 mantissa and a signed int16 exponent (value = ldexp(float(mantissa), exp);
 // exponents 32000-32002 mean inf, -inf, NaN); a matrix is its rows and columns (negative in the
 // current format) and the elements row by row; a std::vector its size and the elements.
-class Reader {
+// Reads from bytes in memory, or from a file through a 1 MB buffer (the model is 100 MB: holding
+// it whole while the parsed copy grows would double the process's peak memory).
+class ShapeCascade::Reader {
  public:
   Reader(std::string_view bytes, const std::string& where) : p_(bytes), where_(where) {}
+  Reader(std::FILE* file, const std::string& where) : file_(file), where_(where) {}
 
   uint64_t Unsigned() {
     const unsigned size = Byte() & 0x8F;
@@ -41,6 +43,7 @@ class Reader {
     return (control & 0x80) ? -s : s;
   }
   float Float() {
+    Ensure(1);
     if (pos_ < p_.size() && (static_cast<unsigned char>(p_[pos_]) & 0x70) != 0) {
       Fail("floating-point number in dlib's old text format (re-save the model with a current dlib)");
     }
@@ -68,19 +71,36 @@ class Reader {
     if (n > max) Fail("implausible count " + std::to_string(n));
     return n;
   }
-  bool AtEnd() const { return pos_ == p_.size(); }
+  bool AtEnd() {
+    Ensure(1);
+    return pos_ == p_.size();
+  }
   [[noreturn]] void Fail(const std::string& what) const {
     throw Error("cannot read dlib shape predictor model '" + where_ + "' (byte " +
-                std::to_string(pos_) + "): " + what +
+                std::to_string(consumed_ + pos_) + "): " + what +
                 " (corrupt or not a dlib shape_predictor; reinstall libdlib-data)");
   }
 
  private:
+  // Makes at least n bytes available at pos_ when the file has them.
+  void Ensure(size_t n) {
+    if (file_ == nullptr || p_.size() - pos_ >= n) return;
+    buffer_.erase(0, pos_);
+    consumed_ += pos_;
+    pos_ = 0;
+    const size_t have = buffer_.size();
+    buffer_.resize(have + (1 << 20));
+    const size_t got = std::fread(buffer_.data() + have, 1, 1 << 20, file_);
+    buffer_.resize(have + got);
+    p_ = buffer_;
+  }
   unsigned Byte() {
+    Ensure(1);
     if (pos_ >= p_.size()) Fail("unexpected end of file");
     return static_cast<unsigned char>(p_[pos_++]);
   }
   uint64_t Bytes(unsigned size) {
+    Ensure(size);
     if (p_.size() - pos_ < size) Fail("unexpected end of file");
     uint64_t v = 0;
     for (unsigned i = size; i-- > 0;) v = (v << 8) | static_cast<unsigned char>(p_[pos_ + i]);
@@ -89,8 +109,13 @@ class Reader {
   }
   std::string_view p_;
   size_t pos_ = 0;
+  std::FILE* file_ = nullptr;
+  std::string buffer_;
+  size_t consumed_ = 0;  // bytes before buffer_
   const std::string& where_;
 };
+
+namespace {
 
 dlib::rectangle ToDlib(const cv::Rect& r) {
   return dlib::rectangle(r.x, r.y, r.x + r.width - 1, r.y + r.height - 1);
@@ -106,6 +131,10 @@ std::vector<dlib::vector<float, 2>> AsPoints(const std::vector<float>& flat) {
 
 ShapeCascade ShapeCascade::Parse(std::string_view bytes, const std::string& where) {
   Reader in(bytes, where);
+  return Read(in);
+}
+
+ShapeCascade ShapeCascade::Read(Reader& in) {
   if (in.Signed() != 1) in.Fail("unknown shape_predictor version");
   ShapeCascade c;
   c.mean_ = in.FloatColumn(-1);
@@ -178,17 +207,17 @@ std::shared_ptr<const ShapeCascade> ShapeCascade::Load(const std::filesystem::pa
   const std::string key = std::filesystem::weakly_canonical(path, ec).string();
   std::lock_guard<std::mutex> lock(mutex);
   if (auto it = cache.find(key); it != cache.end()) return it->second;
-  std::string bytes;
-  {
-    std::FILE* f = std::fopen(path.c_str(), "rb");
-    Require(f != nullptr, "cannot open dlib shape predictor model '" + path.string() + "'");
-    const auto size = std::filesystem::file_size(path, ec);
-    bytes.resize(ec ? 0 : static_cast<size_t>(size));
-    const size_t got = bytes.empty() ? 0 : std::fread(bytes.data(), 1, bytes.size(), f);
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  Require(f != nullptr, "cannot open dlib shape predictor model '" + path.string() + "'");
+  std::shared_ptr<const ShapeCascade> model;
+  try {
+    Reader in(f, path.string());
+    model = std::make_shared<const ShapeCascade>(Read(in));
+  } catch (...) {
     std::fclose(f);
-    Require(!ec && got == bytes.size(), "cannot read dlib shape predictor model '" + path.string() + "'");
+    throw;
   }
-  auto model = std::make_shared<const ShapeCascade>(Parse(bytes, path.string()));
+  std::fclose(f);
   cache.emplace(key, model);
   return model;
 }

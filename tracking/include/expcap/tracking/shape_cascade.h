@@ -7,7 +7,7 @@
 //    cascade's sub-pixel result;
 //  - its loader reads the 100 MB file one float at a time through an istream (0.4-0.5 s CPU,
 //    the largest fixed cost of a short `expcap track` run); Load() parses dlib's serialisation
-//    format from one buffer (about 5x faster) into contiguous arrays.
+//    format through a plain buffer (about 2x faster) into contiguous arrays.
 // Coordinates: image pixels (x right, y down); the cascade itself works in the box-normalised
 // frame (box top-left = (0, 0), bottom-right = (1, 1)), as dlib does.
 #pragma once
@@ -42,6 +42,8 @@ class ShapeCascade {
   std::vector<Eigen::Vector2d> Fit(const cv::Mat& image, const cv::Rect& box) const;
 
  private:
+  class Reader;
+  static ShapeCascade Read(Reader& in);
   struct Split {
     uint32_t idx1 = 0, idx2 = 0;  // feature pixels compared
     float thresh = 0.f;
