@@ -120,5 +120,25 @@ TEST(ShapeCascade, DamagedFilesAreOneLineErrors) {
   }
 }
 
+TEST(ShapeCascade, DamagedFileNamesItself) {
+  // Read through the file buffer (not from memory): the error still names the file.
+  expcap::testing::TempDir dir;
+  const auto path = dir / "truncated_model.dat";
+  {
+    std::ifstream in(DefaultDlibModelPath(), std::ios::binary);
+    std::string head(3 << 20, '\0');  // 3 MB: more than one buffer's worth
+    in.read(head.data(), static_cast<std::streamsize>(head.size()));
+    std::ofstream(path, std::ios::binary) << head;
+  }
+  try {
+    ShapeCascade::Load(path);
+    FAIL() << "expected an Error";
+  } catch (const Error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("truncated_model.dat"), std::string::npos) << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+  }
+}
+
 }  // namespace
 }  // namespace expcap::tracking

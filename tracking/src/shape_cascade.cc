@@ -7,6 +7,7 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <utility>
 
 #include <dlib/geometry.h>
 #include <dlib/image_processing/shape_predictor.h>
@@ -25,8 +26,8 @@ namespace expcap::tracking {
 // it whole while the parsed copy grows would double the process's peak memory).
 class ShapeCascade::Reader {
  public:
-  Reader(std::string_view bytes, const std::string& where) : p_(bytes), where_(where) {}
-  Reader(std::FILE* file, const std::string& where) : file_(file), where_(where) {}
+  Reader(std::string_view bytes, std::string where) : p_(bytes), where_(std::move(where)) {}
+  Reader(std::FILE* file, std::string where) : file_(file), where_(std::move(where)) {}
 
   uint64_t Unsigned() {
     const unsigned size = Byte() & 0x8F;
@@ -112,7 +113,7 @@ class ShapeCascade::Reader {
   std::FILE* file_ = nullptr;
   std::string buffer_;
   size_t consumed_ = 0;  // bytes before buffer_
-  const std::string& where_;
+  std::string where_;  // names the source in errors
 };
 
 namespace {
