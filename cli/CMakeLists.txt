@@ -20,6 +20,9 @@ add_executable(expcap
   speak_command.cc
   eigenspace_command.cc
   caricature_command.cc
+  caricature_cli.cc
+  animate_command.cc
+  caricature_video_command.cc
 )
 target_link_libraries(expcap PRIVATE expcap::base expcap::landmarks expcap::capture expcap::samples
   CLI11::CLI11 nlohmann_json::nlohmann_json)
@@ -27,7 +30,7 @@ target_link_libraries(expcap PRIVATE expcap::library)
 target_link_libraries(expcap PRIVATE expcap::viz)
 target_link_libraries(expcap PRIVATE expcap::tracking)
 target_link_libraries(expcap PRIVATE expcap::normalize expcap::averaging)
-target_link_libraries(expcap PRIVATE expcap::caricature)
+target_link_libraries(expcap PRIVATE expcap::caricature expcap::animation)
 target_compile_definitions(expcap PRIVATE EXPCAP_VERSION="${PROJECT_VERSION}")
 expcap_set_warnings(expcap)
 target_link_libraries(expcap PRIVATE expcap::batch)

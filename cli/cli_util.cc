@@ -4,6 +4,8 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <exception>
+#include <string>
 #include <system_error>
 
 #include "expcap/base/error.h"
@@ -82,6 +84,26 @@ void CreateOutputFolder(const std::filesystem::path& dir, const std::string& opt
   Require(!ec && std::filesystem::is_directory(dir),
           option + ": cannot create folder '" + dir.string() + "'" +
               (ec ? ": " + ec.message() : std::string(": a file of that name exists")));
+}
+
+void ParseNeutralOption(const std::string& value, normalize::NeutralOptions* options) {
+  if (value == "first") {
+    options->rule = normalize::NeutralRule::kFirstFrame;
+  } else if (value == "auto") {
+    options->rule = normalize::NeutralRule::kAuto;
+  } else {
+    size_t used = 0;
+    long long frame = -1;
+    try {
+      frame = std::stoll(value, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    Require(used == value.size() && frame >= 0,
+            "--neutral: expected a frame number, 'first' or 'auto', got '" + value + "'");
+    options->rule = normalize::NeutralRule::kFrame;
+    options->frame = frame;
+  }
 }
 
 }  // namespace expcap::cli

@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "expcap/normalize/motion.h"
+
 namespace expcap::cli {
 
 // --json output: `value` indented by 2, then a newline, on stdout.
@@ -45,5 +47,9 @@ void RequireNotAnInput(const std::filesystem::path& output, const std::filesyste
 
 // Creates the folder `dir` (and its parents) if missing; throws naming `option` when it cannot.
 void CreateOutputFolder(const std::filesystem::path& dir, const std::string& option);
+
+// --neutral: 'first' (tracked frame), 'auto' (the calmest stretch), or a frame number; sets
+// options->rule and ->frame. Throws naming --neutral otherwise.
+void ParseNeutralOption(const std::string& value, normalize::NeutralOptions* options);
 
 }  // namespace expcap::cli

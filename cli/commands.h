@@ -28,5 +28,7 @@ void RegisterShapeModel(CLI::App& app, const GlobalFlags& flags);  // shape_mode
 void RegisterSpeak(CLI::App& app, const GlobalFlags& flags);
 void RegisterEigenspace(CLI::App& app, const GlobalFlags& flags);   // eigenspace_command.cc
 void RegisterCaricature(CLI::App& app, const GlobalFlags& flags);   // caricature_command.cc
+void RegisterAnimate(CLI::App& app, const GlobalFlags& flags);      // animate_command.cc
+void RegisterCaricatureVideo(CLI::App& app, const GlobalFlags& flags);  // caricature_video_command.cc
 
 }  // namespace expcap::cli

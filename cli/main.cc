@@ -54,6 +54,8 @@ int main(int argc, char** argv) {
   expcap::cli::RegisterSpeak(app, flags);
   expcap::cli::RegisterEigenspace(app, flags);
   expcap::cli::RegisterCaricature(app, flags);
+  expcap::cli::RegisterAnimate(app, flags);
+  expcap::cli::RegisterCaricatureVideo(app, flags);
 
   try {
     app.parse(argc, argv);

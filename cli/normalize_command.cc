@@ -37,23 +37,7 @@ normalize::MotionOptions ToOptions(const NormalizeArgs& args) {
   o.normalize.method = *method;
   if (!args.stable_points.empty()) o.normalize.stable_points = args.stable_points;
   o.normalize.huber_scale = args.huber_scale;
-  if (args.neutral == "first") {
-    o.neutral.rule = normalize::NeutralRule::kFirstFrame;
-  } else if (args.neutral == "auto") {
-    o.neutral.rule = normalize::NeutralRule::kAuto;
-  } else {
-    size_t used = 0;
-    long long frame = -1;
-    try {
-      frame = std::stoll(args.neutral, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    Require(used == args.neutral.size() && frame >= 0,
-            "--neutral: expected a frame number, 'first' or 'auto', got '" + args.neutral + "'");
-    o.neutral.rule = normalize::NeutralRule::kFrame;
-    o.neutral.frame = frame;
-  }
+  ParseNeutralOption(args.neutral, &o.neutral);
   o.neutral.window_s = args.window_s;
   o.interpolate_invalid = args.interpolate;
   o.max_gap_s = args.max_gap_s;

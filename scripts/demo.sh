@@ -120,6 +120,27 @@ step 8 "eigenspace of 40 generated faces, caricatures of the demo's people -> $C
   -o "$CAR/drawings" --format png --sheet "$CAR/sheet.png" --sheet-intensities 2,3 --csv "$CAR/caricatures.csv"
 "$BIN" caricature "$SYNTH"/p*_neutral.truth.csv "$FACE" -o "$CAR/shipped" --csv "$CAR/shipped.csv" 2>&1 | grep -v '% (' | sed 's/^/   /'
 
+# --- Step 9: the averages on caricatures of two generated people (paper 6.2 step 3, 6.3) ---------
+# Each person's caricature (the shipped eigenspace) moves with the four average expressions, each
+# part's motion scaled to its exaggeration, hair from the person's video; a contact sheet of
+# frames 1, 8, 14, 21 (the paper's figures) beside each video.
+ANIM="$OUT/animate"
+mkdir -p "$ANIM"
+step 9 "animate the average expressions on two people's caricatures -> $ANIM"
+"$BIN" -q synth -o "$ANIM/people" --people 2 --expressions neutral --frames 2 --seed 7 > /dev/null
+for person in p00 p01; do
+  for expression in happiness anger fear surprise; do
+    "$BIN" -q animate "$ANIM/people/${person}_neutral.truth.csv" --hair "$ANIM/people/${person}_neutral.mp4" \
+      --db "$DB" --expression "$expression" --extrapolate 0.3 --size 384 \
+      -o "$ANIM/${person}_$expression.mp4" --sheet "$ANIM/${person}_$expression.sheet.png" | sed 's/^/   /'
+  done
+done
+
+# --- Step 10: one recording in, its moving caricature out (the whole chain in one command) -------
+step 10 "caricature-video on a generated clip -> $ANIM/p00_happiness.caricature.mp4"
+"$BIN" -q caricature-video "$SYNTH/p00_happiness.mp4" --init "$SYNTH/p00_happiness.truth.csv" \
+  -o "$ANIM/p00_happiness.caricature.mp4" --csv "$ANIM/p00_happiness.caricature.csv" | sed 's/^/   /'
+
 echo
 echo "== Demo finished in $(( $(date +%s) - START )) s. Results:"
 echo "   videos and ground truth: $SYNTH/ (manifest: $SYNTH/manifest.json)"
@@ -130,3 +151,4 @@ echo "   expression library: $DB (export $LIB/expressions.json), average plots $
 echo "   retargeted expressions: $RT/*.mp4 and $RT/*.apex.png"
 echo "   caricatures: contact sheet $CAR/sheet.png, eigenspace $CAR/population_space.png, drawings $CAR/shipped/*.svg"
 echo "   speech: $SPEAK/konnichiwa.mp4 (with sound), cues $SPEAK/konnichiwa.cues.json, shapes $SPEAK/mouth_shapes.png"
+echo "   animated caricatures: $ANIM/*.mp4 with contact sheets $ANIM/*.sheet.png"

@@ -31,12 +31,12 @@ void AnimateOptions::Check() const {
 }
 
 std::string AdjustmentSummary::Describe(int frames) const {
-  char text[160];
+  char text[200];
   if (frames_violating_before == 0) {
     std::snprintf(text, sizeof(text), "no frame of %d needed adjusting", frames);
   } else {
-    std::snprintf(text, sizeof(text), "%d of %d frames adjusted (largest move %.3f IOD), %s",
-                  frames_violating_before, frames, max_displacement_iod,
+    std::snprintf(text, sizeof(text), "%d of %d frames adjusted (largest move %.3f IOD, %d with the motion backed off), %s",
+                  frames_violating_before, frames, max_displacement_iod, frames_backed_off,
                   frames_violating_after == 0
                       ? "none left"
                       : (std::to_string(frames_violating_after) + " still violating").c_str());
@@ -228,23 +228,35 @@ Animation Animate(const averaging::Expression& expression, const Shape& referenc
   out.frames.reserve(track.size());
   for (int j = 0; j < total; ++j) {
     AnimationFrame f;
-    f.in_canonical = out.caricature_in_canonical + ScaleDisplacement(track[static_cast<size_t>(j)], out.scales);
+    const landmarks::Shape motion = ScaleDisplacement(track[static_cast<size_t>(j)], out.scales);
+    Affine2d pose = landmarks::IdentityAffine();
     if (!poses.empty()) {
       double u = total > 1 ? static_cast<double>(j) * (own - 1) / (total - 1) : 0.0;
       if (options.extrapolation > 0) u = std::min(u, static_cast<double>(expression.apex_index));
-      const Affine2d pose = PoseTransform(PoseAt(poses, u), options.head_motion);
-      f.in_canonical = landmarks::Apply(pose, f.in_canonical);
+      pose = PoseTransform(PoseAt(poses, u), options.head_motion);
       f.head_in_image = landmarks::Compose(
           out.image_from_canonical, landmarks::Compose(pose, caricature_canonical_from_image));
     }
+    const auto frame_at = [&](double t) {
+      return landmarks::Apply(pose, out.caricature_in_canonical + motion * t);
+    };
+    f.in_canonical = frame_at(1.0);
     if (options.adjust) {
       caricature::AdjustResult adjusted = caricature::Adjust(f.in_canonical, options.adjust_options);
       f.violations_before = static_cast<int>(adjusted.before.size());
+      // An expression too far for this caricature (an extreme frown on an extreme brow): the
+      // frame's motion is backed off until the adjustment can make it sound.
+      for (double t : {0.75, 0.5, 0.25, 0.0}) {
+        if (adjusted.ok()) break;
+        f.motion_scale = t;
+        adjusted = caricature::Adjust(frame_at(t), options.adjust_options);
+      }
       f.violations_after = static_cast<int>(adjusted.after.size());
       f.adjustment_iod = adjusted.max_displacement_iod;
       f.in_canonical = adjusted.shape;
       AdjustmentSummary& sum = out.adjustments;
       sum.frames_violating_before += f.violations_before > 0;
+      sum.frames_backed_off += f.motion_scale < 1.0;
       sum.frames_violating_after += f.violations_after > 0;
       sum.violations_before += f.violations_before;
       sum.violations_after += f.violations_after;

@@ -36,3 +36,8 @@ expcap_add_test(cli caricature SRCS caricature_cli_test.cc
   LINK expcap::caricature expcap::landmarks expcap::samples expcap_opencv nlohmann_json::nlohmann_json)
 add_dependencies(cli_caricature expcap)
 target_compile_definitions(cli_caricature PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")
+# issue 9: animate and caricature-video
+expcap_add_test(cli animate SRCS animate_cli_test.cc
+  LINK expcap::capture expcap::landmarks expcap::normalize expcap::samples expcap_opencv)
+add_dependencies(cli_animate expcap)
+target_compile_definitions(cli_animate PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")

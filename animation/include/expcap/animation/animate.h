@@ -82,12 +82,17 @@ struct AnimationFrame {
   int violations_before = 0;
   int violations_after = 0;
   double adjustment_iod = 0.0;
+  // 1, or less when no adjustment could make the frame sound at the full motion: the frame's
+  // motion was then scaled towards the neutral caricature (0.75, 0.5, 0.25, 0) until one could,
+  // as the caricature's own exaggeration is backed off (caricature.h). Never drawn broken.
+  double motion_scale = 1.0;
 };
 
 // Over all frames of an animation.
 struct AdjustmentSummary {
   int frames_violating_before = 0;  // frames with at least one violation before adjustment
-  int frames_violating_after = 0;   // ... after it (0 unless an adjustment failed)
+  int frames_violating_after = 0;   // ... after it (0 unless even the neutral caricature fails)
+  int frames_backed_off = 0;        // frames drawn with motion_scale < 1
   int violations_before = 0;        // violations, summed over frames
   int violations_after = 0;
   double max_displacement_iod = 0.0;  // largest point move of any adjustment

@@ -1,0 +1,178 @@
+// expcap caricature-video VIDEO -o OUT.mp4 [--init FILE] [--csv POINTS.csv] [--shape K]
+// [--arrangement K] [--head-motion G] [--gain G]: the whole chain for a user with one recording
+// (paper 6.1 -> 6.3): track the 59 points, take the neutral frame (--neutral, as normalize),
+// make the caricature of that face with its hair, play the person's own motion on it scaled to
+// the exaggeration, and render it beside the input video.
+#include <algorithm>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "caricature_cli.h"
+#include "cli_util.h"
+#include "commands.h"
+#include "expcap/animation/animate.h"
+#include "expcap/animation/frame_output.h"
+#include "expcap/animation/render.h"
+#include "expcap/base/error.h"
+#include "expcap/capture/image_folder_source.h"
+#include "expcap/landmarks/formats.h"
+#include "expcap/normalize/motion.h"
+#include "expcap/tracking/face_detector.h"
+#include "expcap/tracking/track_video.h"
+#include "progress_bar.h"
+
+namespace expcap::cli {
+namespace {
+
+struct CaricatureVideoArgs {
+  std::string video, output, init = "auto", csv, space;
+  // The recording's neutral face (the caricature is made of it, the motion is measured from it).
+  // 'first' by default, as `expcap normalize`: a recording normally starts neutral, and 'auto'
+  // (the calmest stretch nearest the median shape) takes a held smile for the neutral face in a
+  // clip that is mostly smiling (lp_d0: frame 49 of 78, mid-smile).
+  std::string neutral = "first";
+  CaricatureCliOptions caricature;
+  double gain = 1.0;
+  double head_motion = 1.0;
+};
+
+// Tracks the whole video with the block tracker's defaults (as `expcap track` does), the dlib
+// detector loaded only when it is needed.
+landmarks::ShapeSequence TrackWholeVideo(const std::string& video, const std::string& init,
+                                         ProgressFn progress) {
+  auto source = capture::OpenFrameSource(video);
+  std::unique_ptr<tracking::FaceLandmarkDetector> detector;
+  const auto get_detector = [&]() -> tracking::FaceLandmarkDetector& {
+    if (!detector) detector = std::make_unique<tracking::FaceLandmarkDetector>();
+    return *detector;
+  };
+  std::optional<landmarks::Shape> first;
+  if (init != "auto") first = landmarks::ReadFirstShape(init);
+  const tracking::Redetector redetect = [&](const cv::Mat& bgr) -> std::optional<landmarks::Shape> {
+    const auto found = get_detector().DetectLargest(bgr);
+    if (!found) return std::nullopt;
+    return found->shape_in_image;
+  };
+  const tracking::Refitter refit = [&](const cv::Mat& bgr, const landmarks::Shape& current)
+      -> std::optional<landmarks::Shape> {
+    return get_detector().Refit(bgr, tracking::DlibBoxFromShape(current)).shape_in_image;
+  };
+  landmarks::ShapeSequence track =
+      tracking::TrackVideo(*source, first, redetect, {}, {}, progress, nullptr, refit);
+  track.meta.source = video;
+  return track;
+}
+
+// Frame `index` of the video (8-bit BGR), read from the start.
+cv::Mat ReadFrame(const std::string& video, int64_t index) {
+  auto source = capture::OpenFrameSource(video);
+  capture::Frame frame;
+  while (source->Read(&frame)) {
+    if (frame.index == index) return frame.bgr.clone();
+  }
+  throw Error(video + ": frame " + std::to_string(index) + " cannot be read again");
+}
+
+void RunCaricatureVideo(const CaricatureVideoArgs& a, const GlobalFlags& flags) {
+  // Every output checked before anything is read or written.
+  RequireExtension(a.output, {".mp4", ".mkv", ".avi", ".mov", ".gif"}, "--output",
+                   "a video (.mp4, .gif, .mkv, .avi, .mov)");
+  RequireOutputFolder(a.output, "--output");
+  RequireNotAnInput(a.output, a.video, "--output", "video");
+  if (a.init != "auto") RequireNotAnInput(a.output, a.init, "--output", "--init points file");
+  if (!a.csv.empty()) {
+    RequireExtension(a.csv, {".csv"}, "--csv", "a .csv track");
+    RequireOutputFolder(a.csv, "--csv");
+    RequireNotAnInput(a.csv, a.video, "--csv", "video");
+    RequireNotAnInput(a.csv, a.output, "--csv", "--output video");
+    if (a.init != "auto") RequireNotAnInput(a.csv, a.init, "--csv", "--init points file");
+  }
+  animation::AnimateOptions ao;
+  ao.scaling.gain = a.gain;
+  ao.head_motion = a.head_motion;
+  ao.Check();
+  {
+    normalize::NeutralOptions check;
+    ParseNeutralOption(a.neutral, &check);  // refused before the (long) tracking
+  }
+  const CaricatureMaker maker(a.space, a.caricature);
+
+  // 1. Track (6.1).
+  landmarks::ShapeSequence track;
+  {
+    ProgressBar bar("track", flags.quiet);
+    track = TrackWholeVideo(a.video, a.init, bar.AsCallback());
+  }
+  // 2. The neutral frame and the person's own motion (6.2 step 1).
+  normalize::MotionOptions mo;
+  ParseNeutralOption(a.neutral, &mo.neutral);
+  mo.interpolate_invalid = true;
+  const normalize::Motion motion = normalize::ComputeMotion(track, mo);
+  const landmarks::FrameRecord& neutral = track.frames[static_cast<size_t>(motion.neutral_index)];
+  // 3. The caricature of that face, its hair from that frame.
+  const cv::Mat neutral_bgr = ReadFrame(a.video, neutral.frame_index);
+  const MadeCaricature car = maker.Make(neutral.shape, neutral_bgr);
+  // 4. Their own motion on it, scaled to the exaggeration (6.3), with their head motion.
+  const averaging::Expression own = animation::ExpressionFromMotion(motion, "own");
+  const animation::HeadMotion head = animation::HeadMotionFromTrack(track, motion.neutral_index);
+  animation::Animation anim;
+  {
+    ProgressBar bar("animate", flags.quiet);
+    anim = animation::Animate(own, neutral.shape, car.in_image, ao, &head, bar.AsCallback());
+  }
+  // 5. Rendered beside the input (each drawing frame as tall as the video).
+  viz::FaceDrawingOptions drawing;
+  drawing.height_px = 2 * (std::max(track.meta.height, 128) / 2);
+  drawing.width_px = drawing.height_px;
+  const animation::AnimationRenderer renderer(anim, drawing, car.hair_in_image);
+  auto source = capture::OpenFrameSource(a.video);
+  capture::Frame frame;
+  cv::Mat last;
+  {
+    ProgressBar bar("render", flags.quiet);
+    animation::WriteFrames(
+        [&](int k) {
+          // Frames are asked for in order; a video shorter on the second read repeats its last.
+          if (source->Read(&frame)) last = frame.bgr;
+          return renderer.Render(k, last);
+        },
+        renderer.num_frames(), anim.fps > 0 ? anim.fps : 25.0, a.output, bar.AsCallback());
+  }
+  if (!a.csv.empty()) {
+    landmarks::WriteTrackCsv(anim.ToSequence(a.video, "expcap " EXPCAP_VERSION " caricature-video"),
+                             a.csv);
+  }
+  std::printf("caricature-video: %zu frames, neutral frame %lld, %s -> %s\n", anim.frames.size(),
+              static_cast<long long>(neutral.frame_index), anim.adjustments.Describe(static_cast<int>(anim.frames.size())).c_str(),
+              a.output.c_str());
+}
+
+}  // namespace
+
+void RegisterCaricatureVideo(CLI::App& app, const GlobalFlags& flags) {
+  auto args = std::make_shared<CaricatureVideoArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "caricature-video",
+      "One recording in, its caricature moving with the person's own expressions out, beside "
+      "the input (track, neutral frame, caricature with hair, motion scaled to it: paper 6.3)");
+  cmd->add_option("video", args->video, "Video file")->required();
+  cmd->add_option("-o,--output", args->output, "Output video (.mp4, .gif, ...)")->required();
+  cmd->add_option("--init", args->init,
+                  "First-frame points: 'auto' (dlib) or a points file (.json, .csv, .pts)")
+      ->capture_default_str();
+  cmd->add_option("--csv", args->csv, "Also write the animated 59 points (track CSV)");
+  cmd->add_option("--neutral", args->neutral,
+                  "Neutral face: 'first' tracked frame, a frame number, or 'auto' (the calmest stretch)")
+      ->capture_default_str();
+  AddCaricatureOptions(*cmd, args->space, args->caricature);
+  cmd->add_option("--gain", args->gain, "Gain on the expression motion (1: as recorded)")
+      ->capture_default_str();
+  cmd->add_option("--head-motion", args->head_motion,
+                  "Gain on the recorded head translation and roll (0: still head)")
+      ->capture_default_str();
+  cmd->callback([args, &flags] { RunCaricatureVideo(*args, flags); });
+}
+
+}  // namespace expcap::cli
