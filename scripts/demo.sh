@@ -122,15 +122,16 @@ step 8 "eigenspace of 40 generated faces, caricatures of the demo's people -> $C
 
 # --- Step 9: the averages on caricatures of two generated people (paper 6.2 step 3, 6.3) ---------
 # Each person's caricature (the shipped eigenspace) moves with the four average expressions, each
-# part's motion scaled to its exaggeration, hair from the person's video; a contact sheet of
-# frames 1, 8, 14, 21 (the paper's figures) beside each video.
+# part's motion scaled to its exaggeration; a contact sheet of frames 1, 8, 14, 21 (the paper's
+# figures) beside each video. (No --hair here: on the generated clips' dark backgrounds the hair
+# extraction takes a ring of background around the whole head.)
 ANIM="$OUT/animate"
 mkdir -p "$ANIM"
 step 9 "animate the average expressions on two people's caricatures -> $ANIM"
 "$BIN" -q synth -o "$ANIM/people" --people 2 --expressions neutral --frames 2 --seed 7 > /dev/null
 for person in p00 p01; do
   for expression in happiness anger fear surprise; do
-    "$BIN" -q animate "$ANIM/people/${person}_neutral.truth.csv" --hair "$ANIM/people/${person}_neutral.mp4" \
+    "$BIN" -q animate "$ANIM/people/${person}_neutral.truth.csv" --shape 3 --arrangement 2.5 \
       --db "$DB" --expression "$expression" --extrapolate 0.3 --size 384 \
       -o "$ANIM/${person}_$expression.mp4" --sheet "$ANIM/${person}_$expression.sheet.png" | sed 's/^/   /'
   done
