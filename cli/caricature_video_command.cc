@@ -41,8 +41,8 @@ struct CaricatureVideoArgs {
 // Tracks the whole video with the block tracker's defaults (as `expcap track` does), the dlib
 // detector loaded only when it is needed.
 landmarks::ShapeSequence TrackWholeVideo(const std::string& video, const std::string& init,
-                                         ProgressFn progress) {
-  auto source = capture::OpenFrameSource(video);
+                                         const capture::VideoReaderOptions& reading, ProgressFn progress) {
+  auto source = capture::OpenFrameSource(video, reading);
   std::unique_ptr<tracking::FaceLandmarkDetector> detector;
   const auto get_detector = [&]() -> tracking::FaceLandmarkDetector& {
     if (!detector) detector = std::make_unique<tracking::FaceLandmarkDetector>();
@@ -66,8 +66,8 @@ landmarks::ShapeSequence TrackWholeVideo(const std::string& video, const std::st
 }
 
 // Frame `index` of the video (8-bit BGR), read from the start.
-cv::Mat ReadFrame(const std::string& video, int64_t index) {
-  auto source = capture::OpenFrameSource(video);
+cv::Mat ReadFrame(const std::string& video, int64_t index, const capture::VideoReaderOptions& reading) {
+  auto source = capture::OpenFrameSource(video, reading);
   capture::Frame frame;
   while (source->Read(&frame)) {
     if (frame.index == index) return frame.bgr.clone();
@@ -98,12 +98,15 @@ void RunCaricatureVideo(const CaricatureVideoArgs& a, const GlobalFlags& flags) 
     ParseNeutralOption(a.neutral, &check);  // refused before the (long) tracking
   }
   const CaricatureMaker maker(a.space, a.caricature);
+  // As `expcap track`: frames upright (autorotation), --threads for decoding.
+  capture::VideoReaderOptions reading;
+  reading.threads = flags.threads;
 
   // 1. Track (6.1).
   landmarks::ShapeSequence track;
   {
     ProgressBar bar("track", flags.quiet);
-    track = TrackWholeVideo(a.video, a.init, bar.AsCallback());
+    track = TrackWholeVideo(a.video, a.init, reading, bar.AsCallback());
   }
   // 2. The neutral frame and the person's own motion (6.2 step 1).
   normalize::MotionOptions mo;
@@ -112,7 +115,7 @@ void RunCaricatureVideo(const CaricatureVideoArgs& a, const GlobalFlags& flags) 
   const normalize::Motion motion = normalize::ComputeMotion(track, mo);
   const landmarks::FrameRecord& neutral = track.frames[static_cast<size_t>(motion.neutral_index)];
   // 3. The caricature of that face, its hair from that frame.
-  const cv::Mat neutral_bgr = ReadFrame(a.video, neutral.frame_index);
+  const cv::Mat neutral_bgr = ReadFrame(a.video, neutral.frame_index, reading);
   const MadeCaricature car = maker.Make(neutral.shape, neutral_bgr);
   // 4. Their own motion on it, scaled to the exaggeration (6.3), with their head motion.
   const averaging::Expression own = animation::ExpressionFromMotion(motion, "own");
@@ -127,7 +130,7 @@ void RunCaricatureVideo(const CaricatureVideoArgs& a, const GlobalFlags& flags) 
   drawing.height_px = 2 * (std::max(track.meta.height, 128) / 2);
   drawing.width_px = drawing.height_px;
   const animation::AnimationRenderer renderer(anim, drawing, car.hair_in_image);
-  auto source = capture::OpenFrameSource(a.video);
+  auto source = capture::OpenFrameSource(a.video, reading);
   capture::Frame frame;
   cv::Mat last;
   {
