@@ -1,6 +1,6 @@
 // The tracker on generated faces with exact ground truth (samples::ClipGenerator): every
 // expression, several people, head motion, sensor noise, lighting drift; started from the true
-// first frame, with DEFAULT options, i.e. with dlib re-anchoring every 2nd frame (dlib itself is
+// first frame, with DEFAULT options, i.e. with dlib fused on every frame (dlib itself is
 // 3-7 % IOD off on these faces; the bias-corrected re-anchoring must keep the given convention).
 // Goal (issue): mean NME under 1 % of the IOD, no frame over 5 %.
 #include <gtest/gtest.h>
@@ -64,7 +64,7 @@ samples::ClipOptions SmallClip(samples::Expression e, uint64_t seed) {
 }
 
 TEST(TrackSynthetic, AllExpressionsSeveralPeopleUnderOnePercent) {
-  const TrackVideoOptions options;  // defaults: refit_every 2
+  const TrackVideoOptions options;  // defaults: a fit fused on every frame
   FaceLandmarkDetector detector;
   double sum = 0, worst = 0;
   int clips = 0;
