@@ -198,7 +198,7 @@ int main(int argc, char** argv) {
       expcap::viz::ContactSheetOptions sheet;
       sheet.columns = 4;
       sheet.cell_width_px = 220;
-      sheet.title = "worst adjustments at " + s.name + ": input, uniform, eigenspace merge, adjusted";
+      sheet.title = "worst at " + s.name + ": input, uniform, merge, adjusted";
       expcap::viz::WriteContactSheet(frames, labels, out_dir / ("worst_" + s.name + ".png"), sheet);
       std::fprintf(stderr, "%s: uniform broken %d, merged broken %d, after adjustment %d, backed off %d, %.1f ms mean, %.0f max (%s)\n",
                    s.name.c_str(), row.uniform_broken, row.merged_broken, row.adjusted_broken, row.backed_off,
