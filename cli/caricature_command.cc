@@ -17,6 +17,7 @@
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "caricature_flags.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/error.h"
@@ -38,41 +39,20 @@ namespace car = expcap::caricature;
 
 struct CaricatureArgs {
   std::vector<std::string> inputs;
-  std::string space;
+  CaricatureFlags caricature;  // --space, --shape, --arrangement, --part, --rule, ... (shared with speak)
   std::string output;
   std::string csv;
   std::string format = "svg";
-  std::vector<std::string> parts;
-  std::string rule = "sigma";
   std::string hair;
   std::string sheet;
   std::vector<double> sheet_intensities{2.0, 3.0};
   bool side_image = false;
   bool json = false;
-  bool no_adjust = false;
   bool keep_going = false;
   int64_t frame = -1;
   int size_px = 512;
-  car::CaricatureOptions options;
+  car::CaricatureOptions options;  // resolved from `caricature`
 };
-
-std::map<lm::Part, double> ParseParts(const std::vector<std::string>& items) {
-  std::map<lm::Part, double> out;
-  for (const std::string& item : items) {
-    const size_t eq = item.find('=');
-    Require(eq != std::string::npos, "--part " + item + ": expected NAME=K, e.g. mouth=3");
-    const std::string name = item.substr(0, eq);
-    const auto part = lm::PartFromName(name);
-    Require(part.has_value(), "--part " + item + ": unknown part '" + name +
-                                  "' (jaw, brow_left, brow_right, nose, eye_left, eye_right, mouth)");
-    char* end = nullptr;
-    const std::string value = item.substr(eq + 1);
-    const double k = std::strtod(value.c_str(), &end);
-    Require(!value.empty() && end != nullptr && *end == '\0', "--part " + item + ": '" + value + "' is not a number");
-    out[*part] = k;
-  }
-  return out;
-}
 
 cv::Mat ReadImage(const fs::path& path, const std::string& option) {
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
@@ -146,12 +126,7 @@ std::string UniqueName(const std::string& label, std::set<std::string>* used) {
 }
 
 void RunCaricature(CaricatureArgs args, const GlobalFlags& flags) {
-  args.options.part_shape = ParseParts(args.parts);
-  const auto rule = car::ScoreRuleFromName(args.rule);
-  Require(rule.has_value(), "--rule " + args.rule + ": expected sigma or share");
-  args.options.rule = *rule;
-  args.options.adjust = !args.no_adjust;
-  args.options.Check();
+  args.options = ResolveCaricatureOptions(args.caricature);
   Require(args.size_px >= 64 && args.size_px <= 8192, "--size must be in 64..8192 pixels");
   const std::string format = Lower(args.format);
   Require(format == "svg" || format == "png" || format == "pdf", "--format " + args.format + ": expected svg, png or pdf");
@@ -173,8 +148,8 @@ void RunCaricature(CaricatureArgs args, const GlobalFlags& flags) {
   std::optional<cv::Mat> hair_image;
   if (!args.hair.empty()) hair_image = ReadImage(args.hair, "--hair");
 
-  const car::Eigenspace loaded = args.space.empty() ? car::Eigenspace{} : car::LoadEigenspace(args.space);
-  const car::Eigenspace& space = args.space.empty() ? car::DefaultEigenspace() : loaded;
+  car::Eigenspace loaded;
+  const car::Eigenspace& space = ResolveEigenspace(args.caricature, &loaded);
 
   FaceInputOptions in_options;
   if (args.frame >= 0) in_options.frame = args.frame;
@@ -310,25 +285,7 @@ void RegisterCaricature(CLI::App& app, const GlobalFlags& flags) {
   cmd->add_option("-o,--output", args->output,
                   "Drawing (.svg, .png, .pdf); with several faces a folder of drawings")
       ->required();
-  cmd->add_option("--space", args->space, "Eigenspace (.json; default: the shipped one, 811 LFPW faces)");
-  cmd->add_option("--shape", args->options.shape, "Intensity of the part shapes (1 = the face itself)")
-      ->capture_default_str();
-  cmd->add_option("--arrangement", args->options.arrangement, "Intensity of the part arrangement")
-      ->capture_default_str();
-  cmd->add_option("--part", args->parts, "Shape intensity of one part, NAME=K (e.g. mouth=3); repeatable");
-  cmd->add_option("--rule", args->rule,
-                  "Ratio of score: sigma (coefficient in population standard deviations) or share "
-                  "(share of the face's deviation)")
-      ->capture_default_str();
-  cmd->add_option("--threshold", args->options.sigma_threshold,
-                  "sigma rule: components below this many standard deviations are left as they are")
-      ->capture_default_str();
-  cmd->add_option("--full", args->options.sigma_full,
-                  "sigma rule: components from this many standard deviations on get the whole intensity")
-      ->capture_default_str();
-  cmd->add_flag("--zero-below-threshold", args->options.zero_below_threshold,
-                "Set components below the threshold to the mean (the paper's literal k = 0)");
-  cmd->add_flag("--no-adjust", args->no_adjust, "Skip the merge constraints (may draw a broken face)");
+  AddCaricatureFlags(cmd, &args->caricature);
   cmd->add_option("--hair", args->hair, "Photograph of the face to take the hair from (one face only)");
   cmd->add_flag("--side-image", args->side_image, "Show the input photograph beside the drawing");
   cmd->add_option("--csv", args->csv,

@@ -1,17 +1,21 @@
-// expcap speak FACE --text TEXT | --text-file F [--rate R] [--no-audio] -o OUT.mp4 [--csv POINTS.csv]
-// [--cues CUES.json|CUES.tsv] [--sheet OUT.png]: the face says Japanese text (paper 5): basic mouth
-// shapes of its own mouth (5.1), sequenced from the text and timed by the synthesised audio (5.2),
-// drawn into an MP4 with the sound.
+// expcap speak FACE [--space SPACE.json] [--shape K] [--arrangement K] [--part NAME=K] ...
+// --text TEXT | --text-file F [--rate R] [--no-audio] -o OUT.mp4 [--csv POINTS.csv]
+// [--cues CUES.json|CUES.tsv] [--sheet OUT.png]: the face is made a caricature (paper 3; the
+// caricature command's flags and defaults, caricature_flags.h; --shape 1 --arrangement 1 speaks
+// with the face as given, adjusted only if it breaks the drawing constraints), which then says
+// Japanese text (paper 5): basic mouth shapes of its own mouth (5.1), each held to the drawing
+// constraints (caricature/constraints.h), sequenced from the text and timed by the synthesised
+// audio (5.2), drawn into an MP4 with the sound.
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "caricature_flags.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/error.h"
-#include "expcap/landmarks/formats.h"
 #include "expcap/speech/speak.h"
 #include "progress_bar.h"
 
@@ -23,6 +27,8 @@ struct SpeakArgs {
   double rate = speech::MoraTimingOptions{}.morae_per_second;
   double fps = speech::SpeakOptions{}.fps;
   bool no_audio = false;
+  int64_t frame = -1;
+  CaricatureFlags caricature;
   std::vector<double> width_weights, opening_weights, thickness_weights;
 };
 
@@ -73,10 +79,20 @@ void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
   mo.thickness_weights = Weights(args.thickness_weights, mo.thickness_weights, "--thickness-weights");
   so.Check();
   mo.Check();
+  const caricature::CaricatureOptions co = ResolveCaricatureOptions(args.caricature);
+  caricature::Eigenspace loaded;
+  const caricature::Eigenspace& space = ResolveEigenspace(args.caricature, &loaded);
   const std::string text = args.text_file.empty() ? args.text : ReadTextFile(args.text_file);
 
-  const landmarks::Shape face = landmarks::ReadFirstShape(args.face);
-  const speech::MouthModel model(face, speech::DefaultMouthPopulation(), mo);
+  const FaceInput input = ReadOneFace(args.face, args.frame >= 0 ? std::optional<int64_t>(args.frame) : std::nullopt);
+  const caricature::Caricature c = caricature::MakeCaricature(input.shape_in_image, space, co);
+  if (!c.adjustment.ok() && !flags.quiet) {
+    std::fprintf(stderr, "expcap: warning: %s: the caricature breaks %zu drawing constraints after the adjustment\n",
+                 input.name.c_str(), c.adjustment.after.size());
+  }
+  // The population of 5.1 (1) is the shipped one (811 LFPW faces at intensity 1) whatever the
+  // intensity: the eigenspace keeps no training faces to caricature (speech/README.md).
+  const speech::MouthModel model(c.in_image, speech::DefaultMouthPopulation(), mo);
   const speech::Utterance u = speech::Speak(model, text, so);
   if (!u.reading.unread.empty() && !flags.quiet) {
     std::string skipped;
@@ -100,6 +116,13 @@ void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
               speech::MoraeToKana(u.reading.morae).c_str(), speech::MoraeToRomaji(u.reading.morae).c_str(),
               u.reading.morae.size(), u.duration_s, u.frames.size(), FormatNumber(u.fps).c_str(),
               u.timing_source.c_str(), u.audio ? ", with sound" : ", silent");
+  std::printf("caricature shape %sx arrangement %sx%s%s; %d of 7 mouth shapes scaled back to the constraints%s%s\n",
+              FormatNumber(c.intensity_scale < 1 ? 1 + c.intensity_scale * (co.shape - 1) : co.shape).c_str(),
+              FormatNumber(c.intensity_scale < 1 ? 1 + c.intensity_scale * (co.arrangement - 1) : co.arrangement).c_str(),
+              c.adjustment.before.empty() ? "" : ", adjusted by the merge constraints",
+              c.intensity_scale < 1 ? " (backed off)" : "", model.shapes_scaled(),
+              model.face_adjusted() ? ", face adjusted" : "",
+              model.constraints_held() ? "" : " (the face breaks the constraints: only the mouth layout held)");
 }
 
 }  // namespace
@@ -108,7 +131,11 @@ void RegisterSpeak(CLI::App& app, const GlobalFlags& flags) {
   auto args = std::make_shared<SpeakArgs>();
   CLI::App* sub = app.add_subcommand(
       "speak", "The face says Japanese text: mouth shapes of its own mouth, timed by the synthesised audio");
-  sub->add_option("face", args->face, "The face: points file (.pts, .csv, .json; first frame)")->required();
+  sub->add_option("face", args->face,
+                  "The face: .pts, image, track CSV/JSON (--frame; default the first successful frame)")
+      ->required();
+  sub->add_option("--frame", args->frame, "Frame index of a track file (default: the first successful)");
+  AddCaricatureFlags(sub, &args->caricature);
   CLI::Option* text = sub->add_option("--text", args->text, "Text: kana, romaji or Japanese with kanji");
   CLI::Option* file = sub->add_option("--text-file", args->text_file, "Read the text from this UTF-8 file");
   text->excludes(file);

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "expcap/base/error.h"
+#include "expcap/caricature/constraints.h"
 #include "expcap/landmarks/scheme.h"
 
 namespace expcap::speech {
@@ -18,7 +19,10 @@ constexpr std::array<int, 5> kLower = {58, 57, 56, 55, 54};
 bool IsUpper(int point) { return point >= 48 && point <= 52; }
 bool IsLower(int point) { return point >= 54 && point <= 58; }
 
-double Profile(double s) { return 1 - s * s; }
+// The lips' profile 1 - s^2 between the corners; 0 beyond them, so that a lip point an
+// exaggerated (caricature) mouth puts past its corner keeps its place in Delta-D and does not
+// move against the opening.
+double Profile(double s) { return std::max(0.0, 1 - s * s); }
 
 bool InsidePolygon(const Eigen::Vector2d& p, const std::vector<Eigen::Vector2d>& poly) {
   bool inside = false;
@@ -83,7 +87,9 @@ ClosedMouth FitClosedMouth(const landmarks::Shape& face) {
     Require(face[kFirstMouth + j].allFinite(), "mouth point " + std::to_string(kFirstMouth + j) + " is missing");
     local[static_cast<size_t>(j)] = c.frame.ToMouth(face[kFirstMouth + j]);
     c.s[static_cast<size_t>(j)] = 2 * local[static_cast<size_t>(j)].x() / c.width;
-    Require(std::abs(c.s[static_cast<size_t>(j)]) < 1.5,
+    // Past the corners is possible in a caricature (exaggerated mouth shape, turned face); only a
+    // point several half-widths out means the mouth has no sensible corner line.
+    Require(std::abs(c.s[static_cast<size_t>(j)]) < 3,
             "mouth point " + std::to_string(kFirstMouth + j) + " lies far beyond the mouth corners");
   }
   // Least squares of y = -T_up (1 - s^2) over the upper lip and y = T_low (1 - s^2) over the lower.
@@ -215,11 +221,40 @@ landmarks::Shape MouthModel::ShapeFor(const LipParameters& p) const {
   return out;
 }
 
+namespace {
+
+// The face as the shapes are built on: sound under the drawing constraints (adjusted if need be
+// and allowed), or as given. Sets *adjusted and *held.
+landmarks::Shape SoundFace(const landmarks::Shape& face, const MouthOptions& options, bool* adjusted,
+                           bool* held) {
+  *adjusted = false;
+  *held = false;
+  Require(face.AllFinite(), "the face has missing points");
+  if (!options.fit_to_face) return face;
+  if (caricature::CheckConstraints(face).empty()) {
+    *held = true;
+    return face;
+  }
+  if (!options.adjust_face) return face;
+  const caricature::AdjustResult r = caricature::Adjust(face);
+  if (!r.ok()) return face;
+  *adjusted = true;
+  *held = true;
+  return r.shape;
+}
+
+}  // namespace
+
+int MouthModel::shapes_scaled() const {
+  return static_cast<int>(std::count_if(fit_scale_.begin(), fit_scale_.end(), [](double s) { return s < 1; }));
+}
+
 MouthModel::MouthModel(const landmarks::Shape& face, const MouthPopulation& population,
                        const MouthOptions& options)
-    : face_(face), closed_(FitClosedMouth(face)), options_(options) {
+    : face_(SoundFace(face, options, &face_adjusted_, &constraints_held_)),
+      closed_(FitClosedMouth(face_)),
+      options_(options) {
   options_.Check();
-  Require(face.AllFinite(), "the face has missing points");
   const double iod = face.InterOcularDistance();
   Require(iod > 0, "the face's eye corners coincide");
   // 5.1 (1)-(2): classify the width and the thickness against the population, eq. 3 for F.
@@ -229,7 +264,17 @@ MouthModel::MouthModel(const landmarks::Shape& face, const MouthPopulation& popu
   f_opening_ = ModificationParameter(width_mu_, options_.opening_weights);
   f_thickness_ = ModificationParameter(thickness_mu_, options_.thickness_weights);
 
-  const bool closed_fits = MouthLayoutProblem(face_).empty();
+  // A shape fits when it keeps speech's layout and the drawing constraints (caricature/
+  // constraints.h), so that a scaled-back shape is never worse than the face: lambda = 0 (the
+  // face's own mouth) always fits.
+  // Each check is held where the face itself passes it (a turned caricature may meet the
+  // constraints while its mouth corner rises above the nose base along the eye-line vertical).
+  const bool layout_held = MouthLayoutProblem(face_).empty();
+  auto fits = [&](const landmarks::Shape& shape) {
+    return (!layout_held || MouthLayoutProblem(shape).empty()) &&
+           (!constraints_held_ || caricature::CheckConstraints(shape).empty());
+  };
+  const bool closed_fits = layout_held || constraints_held_;
   for (Viseme v : kAllVisemes) {
     const VowelBasis& b = options_.Basis(v);
     // 5.1 (3): from the closed mouth's width; lambda scales the change from the closed mouth.
@@ -242,20 +287,21 @@ MouthModel::MouthModel(const landmarks::Shape& face, const MouthPopulation& popu
       return p;
     };
     double lambda = 1;
-    // 5.1 (a), (b): the largest lambda whose shape keeps the layout (bisection; lambda = 0 is the
-    // face's own mouth, which is assumed to fit; when it does not, nothing is scaled).
-    if (options_.fit_to_face && closed_fits && !MouthLayoutProblem(ShapeFor(params(1))).empty()) {
+    // 5.1 (a), (b): the largest lambda whose shape fits (bisection; lambda = 0 is the face's own
+    // mouth; when the face passes neither check, nothing is scaled).
+    if (options_.fit_to_face && closed_fits && !fits(ShapeFor(params(1)))) {
       double lo = 0, hi = 1;
       for (int k = 0; k < 30; ++k) {
         const double mid = 0.5 * (lo + hi);
-        (MouthLayoutProblem(ShapeFor(params(mid))).empty() ? lo : hi) = mid;
+        (fits(ShapeFor(params(mid))) ? lo : hi) = mid;
       }
       lambda = lo;
     }
     const size_t k = static_cast<size_t>(v);
     params_[k] = params(lambda);
     fit_scale_[k] = lambda;
-    shapes_[k] = ShapeFor(params_[k]);
+    // lambda 0 is the face's own mouth: taken as it is (ShapeFor reproduces it only to 1e-9).
+    shapes_[k] = lambda > 0 ? ShapeFor(params_[k]) : face_;
   }
 }
 

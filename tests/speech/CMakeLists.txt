@@ -1,7 +1,7 @@
 # speech tests: text rules against hand-written expectations, mouth shapes on generated and real
 # faces, sequencing, synthesis and the `expcap speak` command.
 expcap_add_test(speech text SRCS text_test.cc LINK expcap::speech)
-expcap_add_test(speech mouth SRCS mouth_test.cc LINK expcap::speech expcap::samples expcap::normalize)
+expcap_add_test(speech mouth SRCS mouth_test.cc LINK expcap::speech expcap::samples expcap::normalize expcap::caricature)
 expcap_add_test(speech synth SRCS synth_test.cc LINK expcap::speech expcap::samples)
 expcap_add_test(speech sequence SRCS sequence_test.cc LINK expcap::speech expcap::samples)
 expcap_add_test(speech speak_cli SRCS speak_cli_test.cc

@@ -131,8 +131,16 @@ struct MouthOptions {
   std::array<double, 3> opening_weights{1.25, 1.0, 0.75};
   std::array<double, 3> thickness_weights{1.2, 1.0, 0.8};
   // When a shape breaks the layout (mouth above the nose base or below the chin, a lip point outside
-  // the jaw), its width change and opening are scaled down until it fits (5.1 (a), (b)).
+  // the jaw; MouthLayoutProblem) or a drawing constraint of caricature/constraints.h
+  // (CheckConstraints: mouth between nose and chin with margins, lips inside the jaw, no contour
+  // crossing), its width change and opening are scaled down until it fits (5.1 (a), (b)). Each of
+  // the two checks is held where the face itself passes it.
   bool fit_to_face = true;
+  // A face that breaks the drawing constraints itself (an annotated face in a turned pose, a
+  // caricature drawn with --no-adjust) is first made sound by caricature::Adjust, so that scaling
+  // a shape back towards the closed mouth can always reach a sound shape. When false, or when the
+  // adjustment fails, the face is kept as given and only MouthLayoutProblem is held.
+  bool adjust_face = true;
   void Check() const;
   const VowelBasis& Basis(Viseme v) const;
 };
@@ -150,7 +158,15 @@ class MouthModel {
              const MouthOptions& options = {});
 
   const ClosedMouth& closed() const { return closed_; }
+  // The face the shapes are built on: the one given, or its adjustment (adjust_face).
   const landmarks::Shape& face() const { return face_; }
+  // The given face broke the drawing constraints and was adjusted (face() != the given face).
+  bool face_adjusted() const { return face_adjusted_; }
+  // The shapes are held to caricature::CheckConstraints (false: the face breaks them and could not
+  // be adjusted, so only MouthLayoutProblem is held).
+  bool constraints_held() const { return constraints_held_; }
+  // How many of the seven shapes were scaled back (FitScale < 1) to fit.
+  int shapes_scaled() const;
   Membership width_membership() const { return width_mu_; }
   Membership thickness_membership() const { return thickness_mu_; }
   double width_factor() const { return f_width_; }       // F for width
@@ -166,6 +182,9 @@ class MouthModel {
   landmarks::Shape ShapeFor(const LipParameters& p) const;
 
  private:
+  // Declared (so initialised) before face_, whose initialiser sets them.
+  bool face_adjusted_ = false;
+  bool constraints_held_ = false;
   landmarks::Shape face_;
   ClosedMouth closed_;
   MouthOptions options_;
