@@ -68,7 +68,11 @@ car::CaricatureOptions ResolveCaricatureOptions(const CaricatureFlags& f) {
 
 const car::Eigenspace& ResolveEigenspace(const CaricatureFlags& f, car::Eigenspace* storage) {
   if (f.space.empty()) return car::DefaultEigenspace();
-  *storage = car::LoadEigenspace(f.space);
+  try {
+    *storage = car::LoadEigenspace(f.space);
+  } catch (const Error& e) {
+    throw Error("--space " + f.space + ": " + e.what());
+  }
   return *storage;
 }
 

@@ -5,5 +5,5 @@ expcap_add_test(speech mouth SRCS mouth_test.cc LINK expcap::speech expcap::samp
 expcap_add_test(speech synth SRCS synth_test.cc LINK expcap::speech expcap::samples)
 expcap_add_test(speech sequence SRCS sequence_test.cc LINK expcap::speech expcap::samples)
 expcap_add_test(speech speak_cli SRCS speak_cli_test.cc
-  LINK expcap::landmarks expcap::samples nlohmann_json::nlohmann_json)
+  LINK expcap::landmarks expcap::samples expcap::caricature nlohmann_json::nlohmann_json)
 add_dependencies(speech_speak_cli expcap)

@@ -8,7 +8,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "expcap/caricature/eigenspace.h"
 #include "expcap/landmarks/formats.h"
+#include "expcap/landmarks/image_landmarks.h"
 #include "expcap/samples/synthetic.h"
 #include "test_support.h"
 
@@ -87,6 +89,61 @@ TEST(SpeakCli, VideoWithSoundCuesTrackAndSheet) {
   EXPECT_NE(tsv.find("\tclosed\n"), std::string::npos);  // N closes the lips
 }
 
+// A generated person (not the mean face, which a caricature leaves nearly as it is).
+std::filesystem::path WritePerson(const TempDir& dir) {
+  const auto path = dir / "person.pts";
+  landmarks::Shape face = samples::MakePerson(3, 7, 120.0).neutral_in_face;
+  for (int k = 0; k < landmarks::kNumPoints; ++k) face[k] += Eigen::Vector2d(300, 260);
+  landmarks::WritePts(face, path);
+  return path;
+}
+
+double MaxDifference(const landmarks::Shape& a, const landmarks::Shape& b) {
+  double d = 0;
+  for (int k = 0; k < landmarks::kNumPoints; ++k) d = std::max(d, (a[k] - b[k]).norm());
+  return d;
+}
+
+TEST(SpeakCli, SpeaksTheCaricatureTheCaricatureCommandDraws) {
+  if (ExpcapBinary().empty()) GTEST_SKIP() << "expcap binary unknown";
+  TempDir dir;
+  const auto face_path = WritePerson(dir);
+  const landmarks::Shape face = landmarks::ReadPts(face_path);
+  const std::string bin = Q(ExpcapBinary()) + " -q ";
+  // The rest frame (frame 0: lead-in) of each run is the face spoken.
+  auto spoken = [&](const std::string& flags, const std::string& name) {
+    const auto r = RunCommand(bin + "speak " + Q(face_path) + " --text あ --no-audio -o " + Q(dir / (name + ".mp4")) +
+                              " --csv " + Q(dir / (name + ".csv")) + " " + flags);
+    EXPECT_EQ(r.exit_code, 0) << flags << "\n" << r.err;
+    const auto track = landmarks::ReadTrackCsv(dir / (name + ".csv"));
+    EXPECT_FALSE(track.frames.empty());
+    return track.frames.empty() ? landmarks::Shape() : track.frames.front().shape;
+  };
+  auto drawn = [&](const std::string& flags, const std::string& name) {
+    const auto r = RunCommand(bin + "caricature " + Q(face_path) + " -o " + Q(dir / (name + ".svg")) + " --csv " +
+                              Q(dir / (name + "_c.csv")) + " " + flags);
+    EXPECT_EQ(r.exit_code, 0) << flags << "\n" << r.err;
+    const auto rows = landmarks::ReadLandmarksCsv(dir / (name + "_c.csv"));
+    EXPECT_EQ(rows.size(), 1u);
+    return rows.empty() ? landmarks::Shape() : rows.front().shape;
+  };
+  // Intensity 1 for shapes and arrangement: the face as given (it meets the constraints).
+  const landmarks::Shape as_given = spoken("--shape 1 --arrangement 1", "one");
+  EXPECT_LT(MaxDifference(as_given, face), 1e-3);
+  // The defaults and other flags: the caricature `expcap caricature` makes with the same flags.
+  const landmarks::Shape by_default = spoken("", "default");
+  EXPECT_GT(MaxDifference(by_default, face), 2.0);  // pixels, at an IOD of 120
+  EXPECT_LT(MaxDifference(by_default, drawn("", "default")), 1e-3);
+  // An eigenspace of 40 generated people, as `eigenspace build` would write it.
+  std::vector<landmarks::Shape> people;
+  for (int k = 10; k < 50; ++k) people.push_back(samples::MakePerson(k, 11, 100.0).neutral_in_face);
+  caricature::SaveEigenspace(caricature::BuildEigenspace(people, {}, "40 generated people"), dir / "space.json");
+  const std::string flags = "--shape 3 --arrangement 1.5 --part mouth=2 --space " + Q(dir / "space.json");
+  const landmarks::Shape custom = spoken(flags, "custom");
+  EXPECT_LT(MaxDifference(custom, drawn(flags, "custom")), 1e-3);
+  EXPECT_GT(MaxDifference(custom, by_default), 1.0);
+}
+
 TEST(SpeakCli, BadInputIsOneLineErrorAndWritesNothing) {
   if (ExpcapBinary().empty()) GTEST_SKIP() << "expcap binary unknown";
   TempDir dir;
@@ -101,7 +158,15 @@ TEST(SpeakCli, BadInputIsOneLineErrorAndWritesNothing) {
       bin + Q(face) + " --text あ -o " + Q(dir / "a.mp4") + " --csv " + Q(face),       // overwrite input
       bin + Q(face) + " --text あ -o " + Q(dir / "a.mp4") + " --width-weights 1,2",   // 2 weights
       bin + Q(face) + " --text-file " + Q(dir / "none.txt") + " -o " + Q(dir / "a.mp4"),
+      bin + Q(face) + " --text あ -o " + Q(dir / "a.mp4") + " --space " + Q(dir / "bad_space.json"),
+      bin + Q(face) + " --text あ -o " + Q(dir / "a.mp4") + " --space " + Q(dir / "no_space.json"),
+      bin + Q(face) + " --text あ -o " + Q(dir / "a.mp4") + " --shape -1",
+      bin + Q(face) + " --text あ -o " + Q(dir / "a.mp4") + " --part lips=2",
+      bin + Q(face) + " --text あ -o " + Q(dir / "a.mp4") + " --rule median",
   };
+  {
+    std::ofstream(dir / "bad_space.json") << "{\"format\": \"expcap-eigenspace\", \"parts\": [1, 2";
+  }
   for (const auto& cmd : bad) {
     const auto r = RunCommand(cmd);
     EXPECT_NE(r.exit_code, 0) << cmd;
