@@ -100,8 +100,10 @@ done
 # --- Step 7: the face says こんにちは, with sound (paper 5, Fig. 6) --------------------------------
 SPEAK="$OUT/speak"
 mkdir -p "$SPEAK"
-step 7 "the face says こんにちは with sound (mouth shapes of its own mouth, timed by espeak-ng) -> $SPEAK"
-"$BIN" -q speak "$FACE" --text "こんにちは" -o "$SPEAK/konnichiwa.mp4" --csv "$SPEAK/konnichiwa.csv" \
+# The newcomer is first made a caricature (shipped eigenspace, the caricature command's default
+# intensities); its own (exaggerated) mouth gives the six shapes, each held to the constraints.
+step 7 "the newcomer's caricature says こんにちは with sound (mouth shapes of its own mouth, timed by espeak-ng) -> $SPEAK"
+"$BIN" -q speak "$FACE" --shape 2.5 --arrangement 2 --text "こんにちは" -o "$SPEAK/konnichiwa.mp4" --csv "$SPEAK/konnichiwa.csv" \
   --cues "$SPEAK/konnichiwa.cues.json" --sheet "$SPEAK/mouth_shapes.png" | sed 's/^/   /'
 
 # --- Step 8: caricatures of generated faces (paper 3, Fig. 2 b-e) ---------------------------------
@@ -151,5 +153,5 @@ echo "   normalised motion, segments and plots: $MOTION/"
 echo "   expression library: $DB (export $LIB/expressions.json), average plots $LIB/*.average.png"
 echo "   retargeted expressions: $RT/*.mp4 and $RT/*.apex.png"
 echo "   caricatures: contact sheet $CAR/sheet.png, eigenspace $CAR/population_space.png, drawings $CAR/shipped/*.svg"
-echo "   speech: $SPEAK/konnichiwa.mp4 (with sound), cues $SPEAK/konnichiwa.cues.json, shapes $SPEAK/mouth_shapes.png"
+echo "   speech (a caricature): $SPEAK/konnichiwa.mp4 (with sound), cues $SPEAK/konnichiwa.cues.json, shapes $SPEAK/mouth_shapes.png"
 echo "   animated caricatures: $ANIM/*.mp4 with contact sheets $ANIM/*.sheet.png"
