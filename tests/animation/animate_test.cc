@@ -288,6 +288,40 @@ TEST(Animate, ExtremeExpressionOnAnExtremeCaricatureIsAdjustedNotBroken) {
   EXPECT_GT(open, 1.5 * MeasureParts(adjusted.caricature_in_canonical)[m].height);
 }
 
+TEST(Animate, AFrameNoAdjustmentCanMakeSoundHasItsMotionBackedOff) {
+  // The extreme case above with a solver too weak (one round, two iterations) for the worst
+  // frames at their full motion: those are drawn with the motion scaled towards the neutral
+  // caricature until the weak adjustment suffices; no frame is left broken.
+  const Placed face = PlacedFace(5, 50);
+  // The caricature made sound first (as MakeCaricature does), so that its neutral frame is.
+  const Shape car = caricature::AdjustOrThrow(landmarks::Apply(
+      face.image_from_canonical, StretchPart(face.in_canonical, Part::kMouth, 2.0, 2.5))).shape;
+  ASSERT_TRUE(caricature::CheckConstraints(car).empty());
+  const auto surprise = RampExpression(samples::Expression::kSurprise, 21, 10, face.in_canonical);
+  AnimateOptions o;
+  o.scaling.gain = 2.5;
+  o.extrapolation = 1.0;
+  o.adjust_options.max_rounds = 1;
+  o.adjust_options.max_iterations = 2;
+  o.adjust_options.initial_penalty = 1.0;
+  const Animation a = Animate(surprise, face.in_image(), car, o);
+  EXPECT_GE(a.adjustments.frames_backed_off, 1);
+  EXPECT_EQ(a.adjustments.frames_violating_after, 0);
+  int backed = 0;
+  for (size_t k = 0; k < a.frames.size(); ++k) {
+    const AnimationFrame& f = a.frames[k];
+    EXPECT_TRUE(caricature::CheckConstraints(f.in_image).empty()) << k;
+    if (f.motion_scale < 1.0) {
+      ++backed;
+      EXPECT_GT(f.violations_before, 0) << k;  // only a broken frame is backed off
+    }
+    if (f.violations_before == 0) {
+      EXPECT_EQ(f.motion_scale, 1.0) << k;
+    }
+  }
+  EXPECT_EQ(backed, a.adjustments.frames_backed_off);
+}
+
 TEST(Animate, RefusesWhatItCannotDo) {
   const Recording r = Record(samples::Expression::kAnger, {});
   const Shape neutral = r.truth.frames[0].shape;
