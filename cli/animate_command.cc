@@ -1,6 +1,6 @@
 // expcap animate FACE [--space SPACE] [--shape K --arrangement K] (--db LIB --expression NAME
 // [--person P] | --motion MOTION.json) [--extrapolate X] [--hair IMAGE] [--fps F] [--gain G]
-// [--rule part-size|uniform] [--head-motion G] -o OUT.mp4|OUT.gif|DIR/ [--csv POINTS.csv]
+// [--motion-rule part-size|uniform] [--head-motion G] -o OUT.mp4|OUT.gif|DIR/ [--csv POINTS.csv]
 // [--sheet OUT.png [--sheet-frames 1,8,14,21]]: the caricature of FACE moving with an expression
 // (paper 6.2 step 3, 6.3), each part's motion scaled to its exaggeration, every frame kept
 // within the caricature constraints, drawn frame by frame.
@@ -31,10 +31,10 @@ namespace expcap::cli {
 namespace {
 
 struct AnimateArgs {
-  std::string face, space, db, expression, person, motion, hair, output, csv, sheet;
+  std::string face, db, expression, person, motion, hair, output, csv, sheet;
   std::string rule = "part-size";
   std::vector<int> sheet_frames = {1, 8, 14, 21};
-  CaricatureCliOptions caricature;
+  CaricatureFlags caricature;
   double extrapolate = 0.0, fps = 0.0, gain = 1.0, head_motion = 0.0;
   int frames = 0, size = 512;
 };
@@ -82,7 +82,7 @@ void RunAnimate(const AnimateArgs& a, const GlobalFlags& flags) {
   Require(a.head_motion == 0 || !a.motion.empty(),
           "--head-motion needs --motion (a library expression has no head motion)");
   const auto rule = animation::MotionRuleFromName(a.rule);
-  Require(rule.has_value(), "--rule: unknown rule '" + a.rule + "' (part-size, uniform)");
+  Require(rule.has_value(), "--motion-rule: unknown rule '" + a.rule + "' (part-size, uniform)");
   animation::AnimateOptions ao;
   ao.scaling.rule = *rule;
   ao.scaling.gain = a.gain;
@@ -93,7 +93,7 @@ void RunAnimate(const AnimateArgs& a, const GlobalFlags& flags) {
   ao.Check();
   // Every output checked before anything is read or written.
   const std::vector<std::pair<std::string, std::string>> inputs = {
-      {a.face, "FACE"}, {a.space, "--space"}, {a.db, "--db"}, {a.motion, "--motion"}, {a.hair, "--hair"}};
+      {a.face, "FACE"}, {a.caricature.space, "--space"}, {a.db, "--db"}, {a.motion, "--motion"}, {a.hair, "--hair"}};
   auto check_output = [&](const std::string& path, const std::string& option) {
     for (const auto& [input, what] : inputs) {
       if (!input.empty()) RequireNotAnInput(path, input, option, what);
@@ -119,7 +119,7 @@ void RunAnimate(const AnimateArgs& a, const GlobalFlags& flags) {
   }
   Require(a.size >= 64 && a.size <= 4096, "--size must be in [64, 4096]");
 
-  const CaricatureMaker maker(a.space, a.caricature);
+  const CaricatureMaker maker(a.caricature);
   const landmarks::Shape face = landmarks::ReadFirstShape(a.face);
   const cv::Mat photo = a.hair.empty() ? cv::Mat() : ReadPhoto(a.hair);
   const MadeCaricature car = maker.Make(face, photo);
@@ -172,7 +172,7 @@ void RegisterAnimate(CLI::App& app, const GlobalFlags& flags) {
                  "to its exaggeration (paper 6.3); video, GIF or PNG frames");
   cmd->add_option("face", args->face, "The face: points file (.pts, .csv, .json; image pixels)")
       ->required();
-  AddCaricatureOptions(*cmd, args->space, args->caricature);
+  AddCaricatureFlags(cmd, &args->caricature);
   cmd->add_option("--db", args->db, "Expression library (SQLite)");
   cmd->add_option("--expression", args->expression, "Expression name in the library");
   cmd->add_option("--person", args->person, "That person's own expression, not the average");
@@ -182,7 +182,7 @@ void RegisterAnimate(CLI::App& app, const GlobalFlags& flags) {
       ->capture_default_str();
   cmd->add_option("--gain", args->gain, "Gain on the expression motion (1: as recorded)")
       ->capture_default_str();
-  cmd->add_option("--rule", args->rule,
+  cmd->add_option("--motion-rule", args->rule,
                   "Motion scaling: part-size (each part's motion times its exaggeration) or uniform")
       ->capture_default_str();
   cmd->add_option("--head-motion", args->head_motion,

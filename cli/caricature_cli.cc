@@ -4,26 +4,8 @@
 
 namespace expcap::cli {
 
-void AddCaricatureOptions(CLI::App& cmd, std::string& space, CaricatureCliOptions& args) {
-  cmd.add_option("--space", space, "Eigenspace file (default: the shipped one, 811 LFPW faces)");
-  cmd.add_option("--shape", args.options.shape,
-                 "Shape exaggeration K of every part (1: the face itself)")
-      ->capture_default_str();
-  cmd.add_option("--arrangement", args.options.arrangement,
-                 "Arrangement exaggeration K (1: the parts where they are)")
-      ->capture_default_str();
-}
-
-CaricatureMaker::CaricatureMaker(const std::string& space, const CaricatureCliOptions& args)
-    : options_(args.options) {
-  options_.Check();
-  if (space.empty()) {
-    space_ = &caricature::DefaultEigenspace();
-  } else {
-    loaded_ = caricature::LoadEigenspace(space);
-    space_ = &*loaded_;
-  }
-}
+CaricatureMaker::CaricatureMaker(const CaricatureFlags& flags)
+    : space_(&ResolveEigenspace(flags, &loaded_)), options_(ResolveCaricatureOptions(flags)) {}
 
 MadeCaricature CaricatureMaker::Make(const landmarks::Shape& face_in_image,
                                      const cv::Mat& photo_bgr) const {

@@ -1,5 +1,5 @@
-// What `expcap animate` and `expcap caricature-video` share: the caricature options on the
-// command line, and making the caricature of a face with its hair.
+// What `expcap animate` and `expcap caricature-video` share: making the caricature of a face
+// (the caricature command's flags, caricature_flags.h) with its hair.
 #pragma once
 
 #include <optional>
@@ -12,15 +12,9 @@
 #include "expcap/caricature/eigenspace.h"
 #include "expcap/landmarks/shape.h"
 #include "expcap/viz/face_drawing.h"
+#include "caricature_flags.h"
 
 namespace expcap::cli {
-
-struct CaricatureCliOptions {
-  caricature::CaricatureOptions options;
-};
-
-// --space, --shape, --arrangement.
-void AddCaricatureOptions(CLI::App& cmd, std::string& space, CaricatureCliOptions& args);
 
 struct MadeCaricature {
   caricature::Caricature caricature;
@@ -30,14 +24,16 @@ struct MadeCaricature {
 
 class CaricatureMaker {
  public:
-  // `space`: an eigenspace file, or "" for the shipped one. Throws expcap::Error.
-  CaricatureMaker(const std::string& space, const CaricatureCliOptions& args);
+  // The flags' eigenspace (--space, or the shipped one) and options. Throws expcap::Error.
+  explicit CaricatureMaker(const CaricatureFlags& flags);
+  CaricatureMaker(const CaricatureMaker&) = delete;  // space_ may point into loaded_
+  CaricatureMaker& operator=(const CaricatureMaker&) = delete;
   // The caricature of `face_in_image`; with a non-empty `photo_bgr` (the image the points are
   // on) also its hair, extracted there and warped onto the caricature.
   MadeCaricature Make(const landmarks::Shape& face_in_image, const cv::Mat& photo_bgr) const;
 
  private:
-  std::optional<caricature::Eigenspace> loaded_;
+  caricature::Eigenspace loaded_;
   const caricature::Eigenspace* space_;
   caricature::CaricatureOptions options_;
 };

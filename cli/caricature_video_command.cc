@@ -27,13 +27,13 @@ namespace expcap::cli {
 namespace {
 
 struct CaricatureVideoArgs {
-  std::string video, output, init = "auto", csv, space;
+  std::string video, output, init = "auto", csv;
   // The recording's neutral face (the caricature is made of it, the motion is measured from it).
   // 'first' by default, as `expcap normalize`: a recording normally starts neutral, and 'auto'
   // (the calmest stretch nearest the median shape) takes a held smile for the neutral face in a
   // clip that is mostly smiling (lp_d0: frame 49 of 78, mid-smile).
   std::string neutral = "first";
-  CaricatureCliOptions caricature;
+  CaricatureFlags caricature;
   double gain = 1.0;
   double head_motion = 1.0;
 };
@@ -97,7 +97,7 @@ void RunCaricatureVideo(const CaricatureVideoArgs& a, const GlobalFlags& flags) 
     normalize::NeutralOptions check;
     ParseNeutralOption(a.neutral, &check);  // refused before the (long) tracking
   }
-  const CaricatureMaker maker(a.space, a.caricature);
+  const CaricatureMaker maker(a.caricature);
   // As `expcap track`: frames upright (autorotation), --threads for decoding.
   capture::VideoReaderOptions reading;
   reading.threads = flags.threads;
@@ -169,7 +169,7 @@ void RegisterCaricatureVideo(CLI::App& app, const GlobalFlags& flags) {
   cmd->add_option("--neutral", args->neutral,
                   "Neutral face: 'first' tracked frame, a frame number, or 'auto' (the calmest stretch)")
       ->capture_default_str();
-  AddCaricatureOptions(*cmd, args->space, args->caricature);
+  AddCaricatureFlags(cmd, &args->caricature);
   cmd->add_option("--gain", args->gain, "Gain on the expression motion (1: as recorded)")
       ->capture_default_str();
   cmd->add_option("--head-motion", args->head_motion,
