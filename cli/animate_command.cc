@@ -37,6 +37,7 @@ struct AnimateArgs {
   CaricatureFlags caricature;
   double extrapolate = 0.0, fps = 0.0, gain = 1.0, head_motion = 0.0;
   int frames = 0, size = 512;
+  int64_t frame = -1;  // --frame: the frame of a track FACE; -1: its first successful one
 };
 
 // The photograph FACE's points are on: an image, or a video (its first frame, where a track
@@ -120,7 +121,8 @@ void RunAnimate(const AnimateArgs& a, const GlobalFlags& flags) {
   Require(a.size >= 64 && a.size <= 4096, "--size must be in [64, 4096]");
 
   const CaricatureMaker maker(a.caricature);
-  const landmarks::Shape face = landmarks::ReadFirstShape(a.face);
+  const landmarks::Shape face =
+      ReadOneFace(a.face, a.frame >= 0 ? std::optional<int64_t>(a.frame) : std::nullopt).shape_in_image;
   const cv::Mat photo = a.hair.empty() ? cv::Mat() : ReadPhoto(a.hair);
   const MadeCaricature car = maker.Make(face, photo);
   std::optional<normalize::Motion> motion;
@@ -170,7 +172,8 @@ void RegisterAnimate(CLI::App& app, const GlobalFlags& flags) {
   CLI::App* cmd = app.add_subcommand(
       "animate", "The caricature of a face moving with an expression, each part's motion scaled "
                  "to its exaggeration (paper 6.3); video, GIF or PNG frames");
-  cmd->add_option("face", args->face, "The face: points file (.pts, .csv, .json; image pixels)")
+  cmd->add_option("face", args->face,
+                  "The face: points file (.pts), track (.csv, .json; --frame), landmarks CSV row or image")
       ->required();
   AddCaricatureFlags(cmd, &args->caricature);
   cmd->add_option("--db", args->db, "Expression library (SQLite)");
@@ -191,6 +194,9 @@ void RegisterAnimate(CLI::App& app, const GlobalFlags& flags) {
   cmd->add_option("--hair", args->hair,
                   "The photograph FACE's points are on (or a video: its first frame): hair from it");
   cmd->add_option("--fps", args->fps, "Frame rate (0: the expression's)")->capture_default_str();
+  cmd->add_option("--frame", args->frame,
+                  "Frame of a track FACE to take the face from (e.g. the motion's neutral frame; "
+                  "default: the first successful)");
   cmd->add_option("--frames", args->frames, "Frames (0: the expression's own)")->capture_default_str();
   cmd->add_option("--size", args->size, "Drawing size in pixels (square)")->capture_default_str();
   cmd->add_option("-o,--output", args->output, "OUT.mp4, OUT.gif or a folder DIR/ of PNG frames")

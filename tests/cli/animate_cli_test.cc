@@ -107,6 +107,20 @@ TEST_F(AnimateCli, CaricatureToGifAndFolder) {
   EXPECT_EQ(pngs, frames);
 }
 
+TEST_F(AnimateCli, FrameChoosesTheFaceOfATrack) {
+  // Intensity 1 and the motion's first frame (no displacement): the animation starts on the face
+  // of the chosen track frame itself.
+  const fs::path csv = Dir() / "frame12.csv";
+  const auto r = RunCommand(Expcap() + " animate " + Q(clip_.truth_csv) + " --frame 12 --shape 1 --arrangement 1" +
+                            " --motion " + Q(Motion()) + " --size 64 -o " + Q(Dir() / "frame12.gif") + " --csv " + Q(csv));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto truth = landmarks::ReadTrackCsv(clip_.truth_csv);
+  const landmarks::Shape first = landmarks::ReadTrackCsv(csv).frames.front().shape;
+  double worst = 0;
+  for (int i = 0; i < landmarks::kNumPoints; ++i) worst = std::max(worst, (first[i] - truth.frames[12].shape[i]).norm());
+  EXPECT_LT(worst / truth.frames[12].shape.InterOcularDistance(), 1e-9);
+}
+
 TEST_F(AnimateCli, BadInputIsOneLineAndNonZero) {
   const std::string face = Q(clip_.truth_csv);
   for (const std::string& args :
@@ -116,6 +130,7 @@ TEST_F(AnimateCli, BadInputIsOneLineAndNonZero) {
         " animate " + face + " --db " + Q(Dir() / "none.sqlite") + " --expression smile -o " +
             Q(Dir() / "x.mp4"),
         " animate " + face + " --motion " + Q(Motion()) + " --gain -2 -o " + Q(Dir() / "x.mp4"),
+        " animate " + face + " --motion " + Q(Motion()) + " --frame 999 -o " + Q(Dir() / "x.mp4"),
         " animate " + Q(Dir() / "missing.pts") + " --motion " + Q(Motion()) + " -o " + Q(Dir() / "x.mp4"),
         " caricature-video " + Q(Dir() / "missing.mp4") + " -o " + Q(Dir() / "x.mp4"),
         " caricature-video " + Q(clip_.video) + " -o " + Q(clip_.video)}) {
