@@ -3,9 +3,12 @@
 # their seed corpora from the project's own outputs (a synthetic clip of `expcap synth` and the
 # files the expcap commands write from it), and runs every target (fuzz/README.md).
 #
-#   bash scripts/fuzz.sh [--runs N] [--time S] [--only NAME,...] [--bin EXPCAP] [BUILD_DIR]
+#   bash scripts/fuzz.sh [--runs N] [--time S] [--seed S] [--only NAME,...] [--bin EXPCAP] [BUILD_DIR]
 #     --runs N   executions per target (default 1000000)
-#     --time S   instead: S seconds per target (CI: 20)
+#     --time S   instead: S seconds per target
+#     --seed S   libFuzzer's random seed (default: a new one each run). CI runs --runs 20000 --seed 1:
+#                the same inputs every time, so CI's verdict does not depend on luck or load; the
+#                exploring is done by the long runs without a seed
 #     --only     a comma-separated subset of targets (track_csv, shapes_json, pts, motion_json, ...)
 #     --bin      the expcap program that makes the seeds (default build/cli/expcap, the default
 #                Release build; it is built there if missing)
@@ -18,6 +21,7 @@ cd "$(dirname "$0")/.."
 ROOT=$PWD
 RUNS=1000000
 TIME=""
+SEED=""
 ONLY=""
 BIN=""
 BUILD=build-fuzz
@@ -25,9 +29,10 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --runs) RUNS=$2; shift 2 ;;
     --time) TIME=$2; shift 2 ;;
+    --seed) SEED=$2; shift 2 ;;
     --only) ONLY=$2; shift 2 ;;
     --bin) BIN=$2; shift 2 ;;
-    -h|--help) sed -n 2,16p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,19p "$0"; exit 0 ;;
     *) BUILD=$1; shift ;;
   esac
 done
@@ -72,6 +77,7 @@ for t in "${TARGETS[@]}"; do
   # Video inputs are whole containers; for the text files libFuzzer picks the length from the seeds.
   max_len=(); [ "$t" = video ] && max_len=(-max_len=131072)
   limit=(-runs="$RUNS"); [ -n "$TIME" ] && limit=(-max_total_time="$TIME")
+  [ -n "$SEED" ] && limit+=(-seed="$SEED")
   start=$(date +%s.%N)
   set +e
   "$exe" "$CORPUS/$t" "$SEEDS/$t" "${limit[@]}" "${max_len[@]}" -timeout=10 -rss_limit_mb=2048 \

@@ -209,7 +209,14 @@ Shard ParseShard(const std::string& text) {
     s.count = std::stoi(n, &used_n);
     Require(used_i == i.size() && used_n == n.size(), "");
   } catch (const std::exception&) {
-    throw Error("--shard: expected I/N (e.g. 0/4), got '" + text + "'");
+    // Echo at most 40 characters, control characters (a CR of a Windows line) as '?': the error
+    // stays one line (found by fuzz_batch_manifest).
+    std::string shown = text.substr(0, 40);
+    for (char& c : shown) {
+      if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+    }
+    if (text.size() > 40) shown += "...";
+    throw Error("--shard: expected I/N (e.g. 0/4), got '" + shown + "'");
   }
   s.Check();
   return s;

@@ -351,7 +351,9 @@ std::vector<Eigen::Vector2d> ParsePts(const std::filesystem::path& path, std::st
   ++i;  // past "{"
 
   std::vector<Eigen::Vector2d> points;
-  points.reserve(static_cast<size_t>(*n_points));
+  // Not more than the lines left can hold: a damaged header claiming 10^11 points must give the
+  // "truncated" error below, not an allocation of terabytes (found by fuzz_pts).
+  points.reserve(std::min(static_cast<size_t>(*n_points), lines.size() - i));
   while (true) {
     if (i >= lines.size()) {
       PtsFail(path, lines.size(), "truncated: " + std::to_string(points.size()) + " of " +
@@ -398,7 +400,7 @@ ShapeSequence ReadSequenceJson(const std::filesystem::path& path) {
   Json doc;
   try {
     doc = Json::parse(text);
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {  // parse_error, or out_of_range 406 (a number beyond double)
     // nlohmann's message carries the line and column ("... at line 3, column 7: ...").
     throw Error(path.string() + ": not valid JSON (truncated or corrupt): " + e.what());
   }
@@ -461,7 +463,7 @@ std::string JsonHeader(const SequenceMetadata& m, const std::filesystem::path& p
   if (!m.settings_json.empty()) {
     try {
       meta["settings"] = Json::parse(m.settings_json);
-    } catch (const Json::parse_error& e) {
+    } catch (const Json::exception& e) {  // parse_error, or out_of_range 406 (a number beyond double)
       throw Error(path.string() + ": cannot write: metadata settings_json is not valid JSON: " +
                   e.what());
     }

@@ -608,7 +608,7 @@ LibraryContent ContentFromJsonText(const std::string& text, const std::string& o
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, or out_of_range 406 (a number beyond double)
     throw Error(origin + ": not valid JSON (" + e.what() + ")");
   }
   Require(j.is_object() && j.value("format", "") == kFormat,

@@ -115,7 +115,7 @@ std::string OptionalString(const json& object, std::string_view key, const std::
 json Parse(std::string_view text, std::string_view origin) {
   try {
     return json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, or out_of_range 406 (a number beyond double)
     throw Error(std::string(origin) + ": not valid JSON: " + e.what());
   }
 }
