@@ -112,7 +112,20 @@ std::string ManifestItem::OutputStem() const {
   return person + "/" + expression + "/" + video.stem().string();
 }
 
-std::vector<ManifestItem> ReadManifest(const std::filesystem::path& path) {
+namespace {
+
+// `text` with control characters as '?' and at most 300 characters (then "...").
+std::string OneLine(std::string_view text) {
+  constexpr size_t kMax = 300;
+  std::string out(text.substr(0, kMax));
+  for (char& c : out) {
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+  }
+  if (text.size() > kMax) out += "...";
+  return out;
+}
+
+std::vector<ManifestItem> ReadManifestUnchecked(const std::filesystem::path& path) {
   std::ifstream in(path);
   Require(static_cast<bool>(in), "cannot read manifest " + path.string());
   const std::filesystem::path base = path.parent_path();  // "" for a manifest in the current folder
@@ -190,6 +203,19 @@ std::vector<ManifestItem> ReadManifest(const std::filesystem::path& path) {
   Require(!column.empty(), path.string() + ": empty manifest (expected a header line "
                                            "video,person,expression[,...])");
   return items;
+}
+
+}  // namespace
+
+// Its errors echo the user's fields (an unknown column, a bad name); a field may hold a CR or other
+// control characters (found by fuzz_batch_manifest), so every message is made one printable line
+// here, once, rather than at each of the sites.
+std::vector<ManifestItem> ReadManifest(const std::filesystem::path& path) {
+  try {
+    return ReadManifestUnchecked(path);
+  } catch (const Error& e) {
+    throw Error(OneLine(e.what()));
+  }
 }
 
 void Shard::Check() const {
