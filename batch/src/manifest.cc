@@ -114,14 +114,13 @@ std::string ManifestItem::OutputStem() const {
 
 namespace {
 
-// `text` with control characters as '?' and at most 300 characters (then "...").
-std::string OneLine(std::string_view text) {
-  constexpr size_t kMax = 300;
-  std::string out(text.substr(0, kMax));
+// `text` with control characters as '?' and at most `max` characters (then "...").
+std::string OneLine(std::string_view text, size_t max = 300) {
+  std::string out(text.substr(0, max));
   for (char& c : out) {
     if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
   }
-  if (text.size() > kMax) out += "...";
+  if (text.size() > max) out += "...";
   return out;
 }
 
@@ -235,14 +234,9 @@ Shard ParseShard(const std::string& text) {
     s.count = std::stoi(n, &used_n);
     Require(used_i == i.size() && used_n == n.size(), "");
   } catch (const std::exception&) {
-    // Echo at most 40 characters, control characters (a CR of a Windows line) as '?': the error
-    // stays one line (found by fuzz_batch_manifest).
-    std::string shown = text.substr(0, 40);
-    for (char& c : shown) {
-      if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
-    }
-    if (text.size() > 40) shown += "...";
-    throw Error("--shard: expected I/N (e.g. 0/4), got '" + shown + "'");
+    // The value shortened and made printable (a CR of a Windows line): the error stays one line
+    // (found by fuzz_batch_manifest).
+    throw Error("--shard: expected I/N (e.g. 0/4), got '" + OneLine(text, 40) + "'");
   }
   s.Check();
   return s;
