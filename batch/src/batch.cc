@@ -423,7 +423,39 @@ class ItemRunner {
   ItemResult r_;
 };
 
+// Estimated work of an item, for scheduling only: frames x sqrt(pixels), from the container's
+// header (a tracked frame costs about the same whatever the size, decoding grows with the pixels;
+// on the 7 real clips of ../shared/data this orders the single-run times correctly). An item
+// whose video cannot be opened, or whose frame count the container does not give, estimates 0 and
+// runs last (a failing item fails fast). A `frames` range does not shorten the estimate: the
+// whole video is tracked.
+double EstimatedWork(const ManifestItem& item) {
+  try {
+    capture::VideoReaderOptions vo;
+    vo.threads = 1;
+    const auto source = capture::OpenFrameSource(item.video, vo);
+    const capture::SourceInfo& info = source->info();
+    double frames = static_cast<double>(info.frame_count);
+    if (frames <= 0 && info.duration_s > 0 && info.fps > 0) frames = info.duration_s * info.fps;
+    if (!(frames > 0)) return 0.0;
+    return frames * std::sqrt(static_cast<double>(info.width) * info.height);
+  } catch (const std::exception&) {
+    return 0.0;
+  }
+}
+
 }  // namespace
+
+std::vector<size_t> ScheduleOrder(const std::vector<ManifestItem>& items, int jobs) {
+  std::vector<size_t> order(items.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  if (jobs <= 1 || items.size() <= 1) return order;
+  std::vector<double> work(items.size());
+  for (size_t i = 0; i < items.size(); ++i) work[i] = EstimatedWork(items[i]);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return work[a] > work[b]; });
+  return order;
+}
 
 BatchSummary RunBatch(const std::vector<ManifestItem>& items, const BatchOptions& options,
                       const Shard& shard, ProgressFn progress) {
@@ -445,12 +477,14 @@ BatchSummary RunBatch(const std::vector<ManifestItem>& items, const BatchOptions
   summary.shard = shard;
   summary.items.resize(items.size());
 
+  const std::vector<size_t> order = ScheduleOrder(items, summary.jobs);
   std::atomic<size_t> next{0};
   std::atomic<int64_t> finished{0};
   std::mutex progress_mutex;
   ReportProgress(progress, 0, static_cast<int64_t>(items.size()));
   const auto worker = [&] {
-    for (size_t i = next++; i < items.size(); i = next++) {
+    for (size_t k = next++; k < order.size(); k = next++) {
+      const size_t i = order[k];
       summary.items[i] = ItemRunner(items[i], options).Run();
       const int64_t done = ++finished;
       std::lock_guard<std::mutex> lock(progress_mutex);

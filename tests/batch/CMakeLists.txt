@@ -4,3 +4,4 @@ expcap_add_test(batch cli SRCS batch_cli_test.cc
   LINK expcap::library expcap::samples nlohmann_json::nlohmann_json)
 add_dependencies(batch_cli expcap)
 target_compile_definitions(batch_cli PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")
+expcap_add_test(batch schedule SRCS schedule_test.cc LINK expcap::batch expcap::samples)

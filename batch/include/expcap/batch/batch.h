@@ -73,6 +73,12 @@ struct BatchSummary {
   bool AnyFailed() const { return failed > 0; }
 };
 
+// The order RunBatch's workers take `items` in with `jobs` at a time: longest first (LPT
+// scheduling, by frames x sqrt(pixels) from each video's header), so the cores are not left with
+// one long clip running alone at the end; unreadable items (estimated 0) last; ties and `jobs` <= 1
+// keep the manifest's order. The summary always keeps the manifest's order.
+std::vector<size_t> ScheduleOrder(const std::vector<ManifestItem>& items, int jobs);
+
 // Runs `items` (typically SelectShard(ReadManifest(...))) and writes OUT/summary.json and
 // OUT/summary.html (OUT/summary.shard-I-of-N.* for a shard, so shards may share OUT/). A failing
 // item is recorded with its error and the others go on. Progress: items finished of items.size().
