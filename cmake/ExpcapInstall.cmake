@@ -53,6 +53,9 @@ set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_PACKAGE_DEPENDS "libdlib-data")
+# Runtime: the shared libraries come from dpkg-shlibdeps; the IPA dictionary is data MeCab needs to
+# read kanji (`expcap speak`), so it is recommended. Build against the installed package
+# (find_package(expcap), see expcapConfig.cmake): the -dev packages its config looks for.
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS
-    "libopencv-dev, libeigen3-dev, libceres-dev, nlohmann-json3-dev, libsqlitecpp-dev, libdlib-dev, libssl-dev, libavformat-dev, libavcodec-dev, libswscale-dev, libavutil-dev, pkg-config, cmake")
+    "mecab-ipadic-utf8, libopencv-dev, libeigen3-dev, libceres-dev, nlohmann-json3-dev, libsqlitecpp-dev, libdlib-dev, libssl-dev, libavformat-dev, libavcodec-dev, libswscale-dev, libswresample-dev, libavutil-dev, libcairo2-dev, libespeak-ng-dev, libmecab-dev, pkg-config, cmake")
 include(CPack)
