@@ -8,6 +8,7 @@
 #include <ceres/ceres.h>
 
 #include "expcap/base/error.h"
+#include "expcap/landmarks/shape_model.h"
 
 namespace expcap::normalize {
 namespace {
@@ -132,28 +133,21 @@ Affine2d FitSimilarity(const Shape& from, const Shape& to, std::span<const int> 
   Require(indices.size() >= 2, "similarity fit: needs at least 2 points");
   RequireFinitePoints(from, indices, "similarity fit (frame)");
   RequireFinitePoints(to, indices, "similarity fit (reference)");
-  Eigen::Vector2d mean_from = Eigen::Vector2d::Zero(), mean_to = Eigen::Vector2d::Zero();
-  for (int i : indices) {
-    mean_from += from[i];
-    mean_to += to[i];
+  // The chosen points as columns (an index listed twice counts twice), then landmarks' weighted
+  // least-squares similarity (Umeyama's closed form in 2-D), the one the shape model uses.
+  Eigen::Matrix2Xd from_points(2, static_cast<Eigen::Index>(indices.size()));
+  Eigen::Matrix2Xd to_points(2, from_points.cols());
+  for (size_t k = 0; k < indices.size(); ++k) {
+    from_points.col(static_cast<Eigen::Index>(k)) = from[indices[k]];
+    to_points.col(static_cast<Eigen::Index>(k)) = to[indices[k]];
   }
-  mean_from /= static_cast<double>(indices.size());
-  mean_to /= static_cast<double>(indices.size());
-  // Umeyama's least-squares similarity in 2D: with points as complex numbers the optimal
-  // rotation-and-scale is z = sum(conj(x) y) / sum(|x|^2) over centred points.
-  double re = 0, im = 0, norm = 0;
-  for (int i : indices) {
-    const Eigen::Vector2d x = from[i] - mean_from;
-    const Eigen::Vector2d y = to[i] - mean_to;
-    re += x.dot(y);
-    im += Cross(x, y);
-    norm += x.squaredNorm();
+  Affine2d t;
+  try {
+    t = landmarks::FitSimilarity(from_points, to_points);
+  } catch (const Error&) {
+    throw Error("similarity fit: all stable points of the frame coincide");
   }
-  Require(norm > 0, "similarity fit: all stable points of the frame coincide");
-  const double a = re / norm, b = im / norm;
-  Require(a * a + b * b > 0, "similarity fit: degenerate reference points");
-  Affine2d t = SimilarityAffine(a, b, 0, 0);
-  t.col(2) = mean_to - t.leftCols<2>() * mean_from;
+  Require(t(0, 0) != 0.0 || t(1, 0) != 0.0, "similarity fit: degenerate reference points");
   return t;
 }
 
