@@ -14,7 +14,7 @@ PACKAGES=(
   mecab mecab-ipadic-utf8 libmecab-dev libespeak-ng-dev espeak-ng
   libssl-dev
   clang libclang-rt-14-dev parallel
-  ccache time
+  ccache time bc python3
 )
 
 missing=()
