@@ -19,6 +19,7 @@
 #include "commands.h"
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
+#include "expcap/landmarks/image_landmarks.h"
 #include "expcap/landmarks/scheme.h"
 #include "expcap/tracking/face_detector.h"
 #include "expcap/viz/draw_shape.h"
@@ -65,23 +66,6 @@ std::vector<fs::path> ExpandInputs(const std::vector<std::string>& inputs) {
   return out;
 }
 
-// RFC 4180 quoting for a path that contains a comma, quote or line break.
-std::string CsvField(const std::string& text) {
-  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
-  std::string out = "\"";
-  for (char c : text) {
-    if (c == '"') out += '"';
-    out += c;
-  }
-  return out + "\"";
-}
-
-std::string FormatCoordinate(double v) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.10g", v);
-  return buffer;
-}
-
 // A file name in the overlay folder for `image`, unique within this run.
 fs::path OverlayPath(const fs::path& dir, const fs::path& image, std::set<std::string>* used) {
   std::string name = image.stem().string() + ".landmarks.png";
@@ -117,12 +101,10 @@ void RunLandmarks(const LandmarksArgs& args, const GlobalFlags& flags) {
   if (!args.overlay_dir.empty()) CreateOutputFolder(args.overlay_dir, "--overlay-dir");
   tracking::FaceLandmarkDetector detector(args.detector);
 
-  AtomicFileWriter csv{fs::path(args.csv)};
-  std::ostream& out = csv.stream();
-  out << "image,success";
-  for (int i = 0; i < lm::kNumPoints; ++i) out << ",x_" << i;
-  for (int i = 0; i < lm::kNumPoints; ++i) out << ",y_" << i;
-  out << "\n";
+  // One row an image, in the order given; written atomically at the end (the landmarks CSV
+  // format and its writer are landmarks/image_landmarks.h's).
+  std::vector<lm::ImageLandmarks> rows;
+  rows.reserve(images.size());
 
   ProgressBar bar("landmarks", flags.quiet || images.size() < 2);
   const ProgressFn progress = bar.AsCallback();
@@ -146,19 +128,15 @@ void RunLandmarks(const LandmarksArgs& args, const GlobalFlags& flags) {
       found = detector.DetectLargest(bgr);
       if (!args.overlay_dir.empty()) WriteOverlay(OverlayPath(args.overlay_dir, image, &overlay_names), bgr, found);
     }
-    out << CsvField(image.string()) << "," << (found ? 1 : 0);
-    for (int axis = 0; axis < 2; ++axis) {
-      for (int i = 0; i < lm::kNumPoints; ++i) {
-        out << ",";
-        if (found) out << FormatCoordinate(found->shape_in_image[i][axis]);
-      }
-    }
-    out << "\n";
+    lm::ImageLandmarks& row = rows.emplace_back();
+    row.image = image.string();
+    row.success = found && found->shape_in_image.AllFinite();
+    if (row.success) row.shape = found->shape_in_image;
     if (found) ++with_face;
     ReportProgress(progress, ++done, static_cast<int64_t>(images.size()));
   }
-  csv.Commit();
   bar.Finish();
+  lm::WriteLandmarksCsv(rows, args.csv);
   if (!flags.quiet) {
     std::fprintf(stderr, "landmarks: %lld of %zu images with a face%s -> %s\n",
                  static_cast<long long>(with_face), images.size(),
