@@ -16,6 +16,7 @@
 
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
+#include "expcap/base/text_file.h"
 #include "text_fields.h"
 
 namespace expcap::landmarks {
@@ -34,17 +35,7 @@ constexpr std::string_view kJsonFormatName = "expcap-shapes";
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::string ReadWholeFile(const std::filesystem::path& path) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw Error(path.string() + ": file not found");
-  if (std::filesystem::is_directory(path, ec)) {
-    throw Error(path.string() + ": is a folder, expected a points file");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path.string() + ": cannot open for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw Error(path.string() + ": read error");
-  std::string text = ss.str();
+  std::string text = ReadFileText(path, "a points file");
   // A UTF-8 byte order mark (spreadsheet exports) is not part of the content.
   if (text.starts_with("\xEF\xBB\xBF")) text.erase(0, 3);
   return text;

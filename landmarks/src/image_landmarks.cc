@@ -6,6 +6,7 @@
 
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
+#include "expcap/base/text_file.h"
 #include "text_fields.h"
 
 namespace expcap::landmarks {
@@ -18,11 +19,7 @@ using internal::Split;
 using internal::Trim;
 
 std::string ReadAll(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  Require(static_cast<bool>(in), path.string() + ": cannot open");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  return ReadFileText(path, "a landmarks CSV");
 }
 
 std::vector<std::string> Header() {

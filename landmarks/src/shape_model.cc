@@ -12,6 +12,7 @@
 
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
+#include "expcap/base/text_file.h"
 
 namespace expcap::landmarks {
 namespace {
@@ -581,17 +582,7 @@ void PointDistributionModel::Save(const std::filesystem::path& path, int digits)
 }
 
 PointDistributionModel PointDistributionModel::Load(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  Require(static_cast<bool>(in), path.string() + ": cannot open shape model");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(path.string() + ": not valid JSON: " + e.what());
-  }
-  return FromJson(j, path.string());
+  return FromJson(ParseJsonText(ReadFileText(path, "a shape model"), path.string()), path.string());
 }
 
 PointDistributionModel PointDistributionModel::WithProvenance(std::string provenance) const {

@@ -12,6 +12,7 @@
 
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
+#include "expcap/base/text_file.h"
 
 namespace expcap::library {
 namespace {
@@ -245,11 +246,8 @@ struct CsvTable {
 CsvTable ReadCsv(const std::filesystem::path& path) {
   CsvTable t;
   t.file = path.string();
-  std::ifstream in(path, std::ios::binary);
-  Require(static_cast<bool>(in), t.file + ": cannot open (an exported CSV library folder holds it)");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
+  const std::string text =
+      ReadFileText(path, "a CSV file", "an exported CSV library folder holds it");
   std::vector<std::vector<std::string>> records;
   std::vector<int> lines;
   std::vector<std::string> row;
@@ -605,12 +603,7 @@ std::string ContentToJsonText(const LibraryContent& c) {
 }
 
 LibraryContent ContentFromJsonText(const std::string& text, const std::string& origin) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::exception& e) {  // parse_error, or out_of_range 406 (a number beyond double)
-    throw Error(origin + ": not valid JSON (" + e.what() + ")");
-  }
+  const json j = ParseJsonText(text, origin);
   Require(j.is_object() && j.value("format", "") == kFormat,
           origin + ": not an exported expcap library (\"format\" must be \"" + kFormat + "\")");
   Require(Int(j, "version", origin) == kExchangeFormatVersion,
@@ -708,11 +701,7 @@ LibraryContent ImportContent(const std::filesystem::path& path) {
   if (std::filesystem::is_directory(path, ec)) return ImportCsv(path);
   Require(std::filesystem::is_regular_file(path, ec),
           path.string() + ": no such file or folder to import");
-  std::ifstream in(path, std::ios::binary);
-  Require(static_cast<bool>(in), path.string() + ": cannot open for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ContentFromJsonText(ss.str(), path.string());
+  return ContentFromJsonText(ReadFileText(path, "an exported library"), path.string());
 }
 
 }  // namespace expcap::library

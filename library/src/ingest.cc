@@ -8,6 +8,7 @@
 
 #include "expcap/base/sha256.h"
 #include "expcap/base/error.h"
+#include "expcap/base/text_file.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/normalize/segments.h"
 #include "time_util.h"
@@ -16,11 +17,7 @@ namespace expcap::library {
 namespace {
 
 std::string ReadText(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  Require(static_cast<bool>(in), path.string() + ": cannot open for reading");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return ReadFileText(path, "a motion or expression file");
 }
 
 bool IsMotionJson(const std::string& text) {

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "expcap/base/error.h"
+#include "expcap/base/text_file.h"
 #include "expcap/landmarks/scheme.h"
 
 namespace expcap::normalize::jsonio {
@@ -113,11 +114,7 @@ std::string OptionalString(const json& object, std::string_view key, const std::
 }
 
 json Parse(std::string_view text, std::string_view origin) {
-  try {
-    return json::parse(text.begin(), text.end());
-  } catch (const json::exception& e) {  // parse_error, or out_of_range 406 (a number beyond double)
-    throw Error(std::string(origin) + ": not valid JSON: " + e.what());
-  }
+  return ParseJsonText(text, origin);
 }
 
 void CheckHeader(const json& root, std::string_view format, int version,
@@ -143,12 +140,7 @@ void CheckScheme(const json& root, std::string_view origin) {
 }
 
 std::string ReadFileText(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  Require(static_cast<bool>(in), path.string() + ": cannot open for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  Require(!in.bad(), path.string() + ": read error");
-  return ss.str();
+  return expcap::ReadFileText(path, "a JSON file");
 }
 
 }  // namespace expcap::normalize::jsonio
