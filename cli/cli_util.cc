@@ -52,6 +52,35 @@ std::string LowerExtension(const std::filesystem::path& path) {
   return Lower(path.extension().string());
 }
 
+bool IsImagePath(const std::filesystem::path& p) {
+  const std::string ext = LowerExtension(p);
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" ||
+         ext == ".tiff" || ext == ".webp" || ext == ".pgm" || ext == ".ppm";
+}
+
+std::vector<std::filesystem::path> ExpandFolders(
+    const std::vector<std::string>& inputs,
+    const std::function<bool(const std::filesystem::path&)>& keep, const std::string& kinds) {
+  namespace fs = std::filesystem;
+  std::vector<fs::path> out;
+  for (const auto& input : inputs) {
+    std::error_code ec;
+    if (!fs::is_directory(input, ec)) {
+      out.emplace_back(input);
+      continue;
+    }
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(input, ec)) {
+      if (e.is_regular_file() && keep(e.path())) files.push_back(e.path());
+    }
+    Require(!ec, "cannot list folder '" + input + "': " + ec.message());
+    Require(!files.empty(), "folder '" + input + "' holds no " + kinds);
+    std::sort(files.begin(), files.end());
+    out.insert(out.end(), files.begin(), files.end());
+  }
+  return out;
+}
+
 void RequireExtension(const std::filesystem::path& path, std::initializer_list<const char*> allowed,
                       const std::string& option, const std::string& expected) {
   const std::string ext = LowerExtension(path);

@@ -3,8 +3,10 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <initializer_list>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -30,6 +32,17 @@ std::string Lower(std::string text);
 
 // The extension of `path` in lower case, with its dot (".png"), or "" when it has none.
 std::string LowerExtension(const std::filesystem::path& path);
+
+// Whether `path` names a still image expcap reads (by extension: png, jpg/jpeg, bmp, tif/tiff,
+// webp, pgm, ppm: what OpenCV's imgcodecs decodes here).
+bool IsImagePath(const std::filesystem::path& path);
+
+// The inputs of a command that takes files and folders: a file as given (not checked here: the
+// caller says how a missing one is reported), a folder as its regular files that `keep` accepts,
+// in name order. Throws "cannot list folder 'X': why" and "folder 'X' holds no KINDS".
+std::vector<std::filesystem::path> ExpandFolders(
+    const std::vector<std::string>& inputs,
+    const std::function<bool(const std::filesystem::path&)>& keep, const std::string& kinds);
 
 // Throws unless the extension of `path` (case-insensitive) is one of `allowed` (each with its dot):
 // "<option> <path>: expected <expected>".

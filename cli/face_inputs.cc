@@ -17,34 +17,16 @@ namespace {
 namespace fs = std::filesystem;
 
 std::vector<fs::path> Expand(const std::vector<std::string>& inputs) {
-  std::vector<fs::path> out;
   for (const auto& input : inputs) {
     std::error_code ec;
-    if (fs::is_directory(input, ec)) {
-      std::vector<fs::path> files;
-      for (const auto& e : fs::directory_iterator(input, ec)) {
-        if (!e.is_regular_file()) continue;
-        if (LowerExtension(e.path()) == ".pts" || IsImagePath(e.path())) files.push_back(e.path());
-      }
-      Require(!ec, "cannot list folder '" + input + "': " + ec.message());
-      Require(!files.empty(), "folder '" + input + "' holds no .pts file or image");
-      std::sort(files.begin(), files.end());
-      out.insert(out.end(), files.begin(), files.end());
-    } else {
-      Require(fs::exists(input, ec), "'" + input + "': no such file");
-      out.emplace_back(input);
-    }
+    Require(fs::exists(input, ec), "'" + input + "': no such file");
   }
-  return out;
+  return ExpandFolders(
+      inputs, [](const fs::path& p) { return LowerExtension(p) == ".pts" || IsImagePath(p); },
+      ".pts file or image");
 }
 
 }  // namespace
-
-bool IsImagePath(const fs::path& p) {
-  const std::string ext = LowerExtension(p);
-  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" ||
-         ext == ".tiff" || ext == ".webp" || ext == ".pgm" || ext == ".ppm";
-}
 
 FaceInputs ReadFaceInputs(const std::vector<std::string>& inputs, const FaceInputOptions& options,
                           const ProgressFn& progress) {

@@ -44,8 +44,6 @@ struct FaceInputs {
   int skipped = 0;  // rows/images without a face
 };
 
-bool IsImagePath(const std::filesystem::path& path);
-
 // Throws expcap::Error (one line, naming the file) for unreadable or malformed inputs.
 FaceInputs ReadFaceInputs(const std::vector<std::string>& inputs, const FaceInputOptions& options,
                           const ProgressFn& progress = {});

@@ -39,31 +39,9 @@ struct LandmarksArgs {
   tracking::FaceDetectorOptions detector;
 };
 
-bool IsImageFile(const fs::path& p) {
-  const std::string ext = LowerExtension(p);
-  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" ||
-         ext == ".tiff" || ext == ".webp" || ext == ".pgm" || ext == ".ppm";
-}
-
 // The images to process: files as given, folders expanded to their image files in name order.
 std::vector<fs::path> ExpandInputs(const std::vector<std::string>& inputs) {
-  std::vector<fs::path> out;
-  for (const auto& input : inputs) {
-    std::error_code ec;
-    if (fs::is_directory(input, ec)) {
-      std::vector<fs::path> files;
-      for (const auto& e : fs::directory_iterator(input, ec)) {
-        if (e.is_regular_file() && IsImageFile(e.path())) files.push_back(e.path());
-      }
-      Require(!ec, "cannot list folder '" + input + "': " + ec.message());
-      Require(!files.empty(), "folder '" + input + "' holds no image (png, jpg, bmp, tif, webp)");
-      std::sort(files.begin(), files.end());
-      out.insert(out.end(), files.begin(), files.end());
-    } else {
-      out.emplace_back(input);
-    }
-  }
-  return out;
+  return ExpandFolders(inputs, IsImagePath, "image (png, jpg, bmp, tif, webp)");
 }
 
 // A file name in the overlay folder for `image`, unique within this run.
