@@ -6,7 +6,8 @@
 // also track, on a share) must end with a result (exit 0; `probe --count` counts the corrupt
 // packets) or a one-line error (exit 1, the "expcap: error: ..." line only), never a signal, a
 // hang (kTimeoutS), an internal error (exit 3), a sanitizer report, or a peak resident memory above
-// kMaxRssMb. (caricature-video joins here when it lands.)
+// kMaxRssMb. caricature-video (which tracks, then renders) and animate's --hair VIDEO (one frame
+// of the video) join them on a share.
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/resource.h>
@@ -400,6 +401,80 @@ TEST_P(DamagedVideo, TrackFinishesOrRefusesAndLeavesNoPartialOutput) {
   std::printf("track %s: %d runs, %d results, %d one-line errors; peak memory %ld MB\n",
               clip.name.c_str(), runs, results, errors, max_rss);
   EXPECT_GT(runs, 0);
+}
+
+// caricature-video tracks the video, then renders the caricature beside it: a result (the video
+// and the CSV) or a one-line error with neither left behind. Every fourth file, offset by one from
+// track's share.
+TEST_P(DamagedVideo, CaricatureVideoFinishesOrRefusesAndLeavesNoPartialOutput) {
+  Corpus& corpus = TheCorpus();
+  const Clip clip = corpus.Make(GetParam());
+  TempDir scratch;
+  int results = 0, errors = 0, runs = 0;
+  const std::vector<Clip> damaged = Damage(clip);
+  for (size_t k = 1; k < damaged.size(); k += 4) {
+    const Clip& bad = damaged[k];
+    const auto path = scratch / bad.name;
+    const auto out = scratch / "car.mp4", csv = scratch / "car.csv";
+    WriteBytes(path, bad.bytes);
+    const ProgramRun r = RunProgram({Bin(), "-q", "caricature-video", path.string(), "--init",
+                                     corpus.truth.string(), "-o", out.string(), "--csv",
+                                     csv.string()},
+                                    scratch.path());
+    ++runs;
+    EXPECT_LE(r.max_rss_mb, kMaxRssMb) << bad.name;
+    if (ExpectResultOrOneLineError(r, "caricature-video " + bad.name)) {
+      ++results;
+      EXPECT_TRUE(std::filesystem::exists(out)) << bad.name;
+      EXPECT_LE(landmarks::ReadTrackCsv(csv).frames.size(), static_cast<size_t>(kFrames))
+          << bad.name;
+    } else {
+      ++errors;
+      EXPECT_FALSE(std::filesystem::exists(out)) << bad.name << ": partial video left";
+      EXPECT_FALSE(std::filesystem::exists(csv)) << bad.name << ": partial CSV left";
+    }
+    for (const auto& f : {out, csv, path}) std::filesystem::remove(f);
+  }
+  std::printf("caricature-video %s: %d runs, %d results, %d one-line errors\n", clip.name.c_str(),
+              runs, results, errors);
+  EXPECT_GT(runs, 0);
+}
+
+// animate --hair VIDEO reads one frame of the video for the hair: a damaged video gives an
+// animation or a one-line error, nothing half-written. Every eighth file.
+TEST_P(DamagedVideo, AnimateHairFromADamagedVideoFinishesOrRefuses) {
+  Corpus& corpus = TheCorpus();
+  const Clip clip = corpus.Make(GetParam());
+  TempDir scratch;
+  int results = 0, errors = 0;
+  const auto motion = scratch / "motion.json";
+  const ProgramRun n = RunProgram(
+      {Bin(), "-q", "normalize", corpus.truth.string(), "-o", motion.string()}, scratch.path());
+  ASSERT_EQ(n.exit_code, 0) << n.err;
+  const std::vector<Clip> damaged = Damage(clip);
+  for (size_t k = 3; k < damaged.size(); k += 8) {
+    const Clip& bad = damaged[k];
+    const auto path = scratch / bad.name;
+    const auto out = scratch / "anim.gif";
+    WriteBytes(path, bad.bytes);
+    const ProgramRun r = RunProgram({Bin(), "-q", "animate", corpus.truth.string(), "--motion",
+                                     motion.string(), "--hair", path.string(), "--size", "128",
+                                     "-o", out.string()},
+                                    scratch.path());
+    EXPECT_LE(r.max_rss_mb, kMaxRssMb) << bad.name;
+    if (ExpectResultOrOneLineError(r, "animate --hair " + bad.name)) {
+      ++results;
+      EXPECT_TRUE(std::filesystem::exists(out)) << bad.name;
+    } else {
+      ++errors;
+      EXPECT_FALSE(std::filesystem::exists(out)) << bad.name << ": partial output left";
+    }
+    std::filesystem::remove(out);
+    std::filesystem::remove(path);
+  }
+  std::printf("animate --hair %s: %d results, %d one-line errors\n", clip.name.c_str(), results,
+              errors);
+  EXPECT_GT(results + errors, 0);
 }
 
 // batch runs track (and the steps after it) as child processes, one item a damaged file: the
