@@ -112,12 +112,7 @@ std::string ExpressionToJsonText(const Expression& e) {
   for (const Contributor& c : e.contributors) contributors.push_back(ContributorToJson(c));
   root["contributors"] = std::move(contributors);
   root["generator"] = e.generator;
-  if (!e.settings_json.empty()) {
-    json settings = json::parse(e.settings_json, nullptr, false);
-    root["settings"] = settings.is_discarded() ? json(e.settings_json) : settings;
-  } else {
-    root["settings"] = nullptr;
-  }
+  root["settings"] = jsonio::SettingsToJson(e.settings_json);
   return root.dump(1);
 }
 

@@ -117,6 +117,12 @@ json Parse(std::string_view text, std::string_view origin) {
   return ParseJsonText(text, origin);
 }
 
+json SettingsToJson(const std::string& settings_json) {
+  if (settings_json.empty()) return nullptr;
+  json settings = json::parse(settings_json, nullptr, /*allow_exceptions=*/false);
+  return settings.is_discarded() ? json(settings_json) : settings;
+}
+
 void CheckHeader(const json& root, std::string_view format, int version,
                  std::string_view origin) {
   const std::string where(origin);

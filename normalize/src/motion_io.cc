@@ -15,13 +15,7 @@ json MetadataToJson(const landmarks::SequenceMetadata& m) {
             {"fps", m.fps},             {"width", m.width},
             {"height", m.height},       {"scheme", m.scheme},
             {"coordinate_frame", m.coordinate_frame}, {"generator", m.generator}};
-  // Settings are JSON text: embed them as JSON when they parse, as a string otherwise.
-  if (!m.settings_json.empty()) {
-    json settings = json::parse(m.settings_json, nullptr, false);
-    j["settings"] = settings.is_discarded() ? json(m.settings_json) : settings;
-  } else {
-    j["settings"] = nullptr;
-  }
+  j["settings"] = jsonio::SettingsToJson(m.settings_json);
   return j;
 }
 

@@ -36,6 +36,10 @@ std::string OptionalString(const nlohmann::json& object, std::string_view key,
 
 // Parses text as JSON; throws "<origin>: not valid JSON: ..." on a syntax error.
 nlohmann::json Parse(std::string_view text, std::string_view origin);
+
+// A file's "settings" value from settings JSON text: the JSON itself when it parses, the text as
+// a string otherwise, null when empty (the motion and expression writers).
+nlohmann::json SettingsToJson(const std::string& settings_json);
 // Checks {"format": format, "version": <= version}; throws naming origin otherwise.
 void CheckHeader(const nlohmann::json& root, std::string_view format, int version,
                  std::string_view origin);
