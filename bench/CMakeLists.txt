@@ -38,3 +38,7 @@ add_executable(caricature_eval caricature_eval.cc)
 target_link_libraries(caricature_eval PRIVATE expcap::caricature expcap::landmarks expcap::viz
   nlohmann_json::nlohmann_json)
 expcap_set_warnings(caricature_eval)
+# caricature::Adjust alone on the merges of real annotated faces at 1x/2x/3x (its speed).
+add_executable(adjust_bench adjust_bench.cc)
+target_link_libraries(adjust_bench PRIVATE expcap::caricature expcap::landmarks)
+expcap_set_warnings(adjust_bench)

@@ -707,7 +707,19 @@ AdjustResult Adjust(const Shape& shape, const AdjustOptions& options) {
   activate(crossings);
 
   ceres::Solver::Options solver;
-  solver.linear_solver_type = ceres::DENSE_QR;
+  // The Jacobian is sparse (a penalty row touches one vertex and at most one part's chain, of
+  // 59 points), so the normal equations are factored sparsely: on the 170 broken
+  // 3x merges of every 3rd LFPW face that took Adjust 192 ms mean / 1.9 s worst with DENSE_QR
+  // (85 % of it in the QR) and 10 ms / 0.12 s this way, with the same faces left for the
+  // caricature's back-off (bench/adjust_bench). Dense Cholesky if Ceres has no sparse library.
+  solver.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  if (ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE)) {
+    solver.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  } else if (ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::EIGEN_SPARSE)) {
+    solver.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
+  } else {
+    solver.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  }
   solver.max_num_iterations = options.max_iterations;
   solver.logging_type = ceres::SILENT;
   solver.minimizer_progress_to_stdout = false;
