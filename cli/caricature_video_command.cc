@@ -6,7 +6,9 @@
 #include <algorithm>
 #include <cstdio>
 #include <memory>
+#include <map>
 #include <optional>
+#include <set>
 #include <string>
 
 #include "caricature_cli.h"
@@ -17,6 +19,7 @@
 #include "expcap/animation/render.h"
 #include "expcap/base/error.h"
 #include "expcap/capture/image_folder_source.h"
+#include "expcap/capture/letterbox.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/normalize/motion.h"
 #include "expcap/tracking/face_detector.h"
@@ -65,14 +68,20 @@ landmarks::ShapeSequence TrackWholeVideo(const std::string& video, const std::st
   return track;
 }
 
-// Frame `index` of the video (8-bit BGR), read from the start.
-cv::Mat ReadFrame(const std::string& video, int64_t index, const capture::VideoReaderOptions& reading) {
+// Frames `indices` of the video (8-bit BGR), read in one pass from the start; every index must
+// be found.
+std::map<int64_t, cv::Mat> ReadFrames(const std::string& video, const std::set<int64_t>& indices,
+                                      const capture::VideoReaderOptions& reading) {
   auto source = capture::OpenFrameSource(video, reading);
   capture::Frame frame;
-  while (source->Read(&frame)) {
-    if (frame.index == index) return frame.bgr.clone();
+  std::map<int64_t, cv::Mat> out;
+  while (out.size() < indices.size() && source->Read(&frame)) {
+    if (indices.count(frame.index)) out[frame.index] = frame.bgr.clone();
   }
-  throw Error(video + ": frame " + std::to_string(index) + " cannot be read again");
+  for (int64_t i : indices) {
+    if (!out.count(i)) throw Error(video + ": frame " + std::to_string(i) + " cannot be read again");
+  }
+  return out;
 }
 
 void RunCaricatureVideo(const CaricatureVideoArgs& a, const GlobalFlags& flags) {
@@ -115,7 +124,17 @@ void RunCaricatureVideo(const CaricatureVideoArgs& a, const GlobalFlags& flags) 
   const normalize::Motion motion = normalize::ComputeMotion(track, mo);
   const landmarks::FrameRecord& neutral = track.frames[static_cast<size_t>(motion.neutral_index)];
   // 3. The caricature of that face, its hair from that frame.
-  const cv::Mat neutral_bgr = ReadFrame(a.video, neutral.frame_index, reading);
+  // The neutral frame, and frames spread over the recording to find black bars encoded into the
+  // picture (lp_d0 has 27 rows at the bottom): the input is shown without them.
+  std::set<int64_t> wanted = {neutral.frame_index};
+  for (int q = 0; q <= 4; ++q) {
+    wanted.insert(track.frames[(track.frames.size() - 1) * static_cast<size_t>(q) / 4].frame_index);
+  }
+  const std::map<int64_t, cv::Mat> sampled = ReadFrames(a.video, wanted, reading);
+  std::vector<cv::Mat> sampled_frames;
+  for (const auto& [index, bgr] : sampled) sampled_frames.push_back(bgr);
+  const cv::Rect picture = capture::PictureArea(sampled_frames);
+  const cv::Mat& neutral_bgr = sampled.at(neutral.frame_index);
   const MadeCaricature car = maker.Make(neutral.shape, neutral_bgr);
   // 4. Their own motion on it, scaled to the exaggeration (6.3), with their head motion.
   const averaging::Expression own = animation::ExpressionFromMotion(motion, "own");
@@ -138,7 +157,7 @@ void RunCaricatureVideo(const CaricatureVideoArgs& a, const GlobalFlags& flags) 
     animation::WriteFrames(
         [&](int k) {
           // Frames are asked for in order; a video shorter on the second read repeats its last.
-          if (source->Read(&frame)) last = frame.bgr;
+          if (source->Read(&frame)) last = frame.bgr(picture);
           return renderer.Render(k, last);
         },
         renderer.num_frames(), anim.fps > 0 ? anim.fps : 25.0, a.output, bar.AsCallback());

@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "expcap/capture/video_reader.h"
+#include "expcap/capture/video_writer.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/normalize/motion.h"
 #include "expcap/samples/synthetic.h"
@@ -152,6 +153,38 @@ TEST_F(AnimateCli, CaricatureVideoPutsTheCaricatureBesideTheInput) {
   EXPECT_EQ(reader->info().height, 240);
   EXPECT_EQ(CountFrames(out), 30);
   EXPECT_EQ(landmarks::ReadTrackCsv(csv).frames.size(), 30u);
+}
+
+TEST_F(AnimateCli, CaricatureVideoShowsTheInputWithoutItsBlackBars) {
+  // The clip letterboxed as lp_d0 is (black rows at the bottom, here 24 of 264): the input beside
+  // the drawing is the picture alone, scaled to the drawing's height, with no black band.
+  const fs::path boxed = Dir() / "boxed.mp4", out = Dir() / "boxed_cv.mp4";
+  {
+    auto reader = capture::VideoReader::Open(clip_.video);
+    auto writer = capture::VideoWriter::Open(boxed, 320, 264);
+    capture::Frame f;
+    while (reader->Read(&f)) {
+      cv::Mat padded(264, 320, CV_8UC3, cv::Scalar::all(0));
+      f.bgr.copyTo(padded(cv::Rect(0, 0, 320, 240)));
+      writer->Write(padded);
+    }
+    writer->Close();
+  }
+  const auto r = RunCommand(Expcap() + " caricature-video " + Q(boxed) + " --init " +
+                            Q(clip_.truth_csv) + " -o " + Q(out));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto reader = capture::VideoReader::Open(out);
+  // The picture (320 x 240) scaled to the page height 264: 352 wide, then the 264 x 264 drawing.
+  EXPECT_EQ(reader->info().width, 352 + 264);
+  EXPECT_EQ(reader->info().height, 264);
+  capture::Frame f;
+  ASSERT_TRUE(reader->Read(&f));
+  // Every row of the input panel shows the generated picture (its background is pale): no row
+  // is black.
+  const cv::Mat panel = f.bgr(cv::Rect(0, 0, 352, 264));
+  for (int y = 0; y < panel.rows; ++y) {
+    EXPECT_GT(cv::mean(panel.row(y))[1], 60.0) << "row " << y << " of the input panel is dark";
+  }
 }
 
 }  // namespace
