@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
 #include <Eigen/LU>
 #include <opencv2/imgproc.hpp>
+
+#include "expcap/capture/letterbox.h"
 
 #include "expcap/base/error.h"
 #include "expcap/landmarks/scheme.h"
@@ -48,6 +51,190 @@ std::vector<cv::Point> ToPixels(const std::vector<Vec>& pts) {
   return out;
 }
 
+// The kRegions features of each pixel of `bgr` (`px_per_iod` pixels per IOD): CIE Lab after a
+// blur of smooth_radius (L weighted by lightness_weight, a and b as they are) and the local
+// standard deviation of L within texture_radius, weighted by texture_weight (strands make hair
+// rougher than skin of the same colour). Euclidean distance between features is what the rule
+// compares.
+using Feature = cv::Vec4f;
+cv::Mat Features(const cv::Mat& bgr, double px_per_iod, const HairOptions& o) {
+  cv::Mat f, lab, smooth;
+  bgr.convertTo(f, CV_32FC3, 1.0 / 255.0);
+  cv::cvtColor(f, lab, cv::COLOR_BGR2Lab);
+  const double sigma = o.smooth_radius * px_per_iod, sigma_t = o.texture_radius * px_per_iod;
+  if (sigma > 0.3) {
+    cv::GaussianBlur(lab, smooth, cv::Size(0, 0), sigma);
+  } else {
+    smooth = lab;
+  }
+  // Texture: the local RMS of L's fine detail (L minus its blur at fine_radius), not L's local
+  // standard deviation: strands are fine detail everywhere in the hair, while the edge between hair
+  // and skin is fine detail only along the edge itself.
+  cv::Mat l, fine, energy, mean_energy;
+  cv::extractChannel(lab, l, 0);
+  cv::GaussianBlur(l, fine, cv::Size(0, 0), std::max(0.5, o.fine_radius * px_per_iod));
+  fine = l - fine;
+  energy = fine.mul(fine);
+  cv::GaussianBlur(energy, mean_energy, cv::Size(0, 0), std::max(0.5, sigma_t));
+  cv::Mat out(bgr.size(), CV_32FC4);
+  for (int y = 0; y < bgr.rows; ++y) {
+    const cv::Vec3f* c = smooth.ptr<cv::Vec3f>(y);
+    const float* e = mean_energy.ptr<float>(y);
+    Feature* q = out.ptr<Feature>(y);
+    for (int x = 0; x < bgr.cols; ++x) {
+      const float sd = std::sqrt(std::max(0.0f, e[x]));
+      q[x] = Feature(static_cast<float>(o.lightness_weight) * c[x][0], c[x][1], c[x][2],
+                     static_cast<float>(o.texture_weight) * sd);
+    }
+  }
+  return out;
+}
+
+// A few colour clusters of `samples` (Lloyd's k-means from a deterministic farthest-point start);
+// clusters holding less than `min_share` of the samples are dropped, so a stray strand of hair in
+// the background band or a brow in the skin does not become a class of its own.
+std::vector<Feature> Clusters(const std::vector<Feature>& samples, int k, double min_share) {
+  std::vector<Feature> c;
+  if (samples.empty()) return c;
+  Feature mean(0, 0, 0, 0);
+  for (const Feature& p : samples) mean += p;
+  mean *= 1.0f / static_cast<float>(samples.size());
+  c.push_back(mean);
+  std::vector<float> d(samples.size(), std::numeric_limits<float>::max());
+  for (int j = 1; j < k; ++j) {
+    size_t far = 0;
+    for (size_t i = 0; i < samples.size(); ++i) {
+      d[i] = std::min(d[i], static_cast<float>(cv::norm(samples[i] - c.back())));
+      if (d[i] > d[far]) far = i;
+    }
+    c.push_back(samples[far]);
+  }
+  std::vector<int> count;
+  for (int iter = 0; iter < 12; ++iter) {
+    std::vector<cv::Vec4d> sum(c.size(), cv::Vec4d(0, 0, 0, 0));
+    count.assign(c.size(), 0);
+    for (const Feature& p : samples) {
+      size_t best = 0;
+      double bd = std::numeric_limits<double>::max();
+      for (size_t j = 0; j < c.size(); ++j) {
+        const double dj = cv::norm(p - c[j]);
+        if (dj < bd) bd = dj, best = j;
+      }
+      sum[best] += cv::Vec4d(p[0], p[1], p[2], p[3]);
+      ++count[best];
+    }
+    for (size_t j = 0; j < c.size(); ++j) {
+      if (count[j] > 0) c[j] = Feature(sum[j] * (1.0 / count[j]));
+    }
+  }
+  std::vector<Feature> kept;
+  for (size_t j = 0; j < c.size(); ++j) {
+    if (count[j] >= min_share * static_cast<double>(samples.size())) kept.push_back(c[j]);
+  }
+  return kept;
+}
+
+// Per pixel of `lab` (weighted Lab), the distance to the nearest of `centres` (max float if none).
+cv::Mat NearestDistance(const cv::Mat& lab, const std::vector<Feature>& centres) {
+  cv::Mat d(lab.size(), CV_32F, cv::Scalar(std::numeric_limits<float>::max()));
+  for (int y = 0; y < lab.rows; ++y) {
+    const Feature* p = lab.ptr<Feature>(y);
+    float* q = d.ptr<float>(y);
+    for (int x = 0; x < lab.cols; ++x) {
+      for (const Feature& c : centres) q[x] = std::min(q[x], static_cast<float>(cv::norm(p[x] - c)));
+    }
+  }
+  return d;
+}
+
+// The kRegions rule (see hair.h): the hair of the head region as the pixels nearer the hair's
+// colour clusters than the background's and the skin's. False when the photograph shows too little
+// background outside the head to model it.
+bool RegionsHair(const cv::Mat& image_bgr, const cv::Mat& work, const Affine2d& work_from_image,
+                 const cv::Mat& face_mask, const cv::Mat& skin_area, const cv::Mat& skin,
+                 const cv::Mat& region,
+                 const cv::Mat& rim, const Vec& centre_work, double rx, double ry,
+                 const HairOptions& o, cv::Mat* hair) {
+  const double u = o.work_iod_px;
+  // Background samples from the photograph at (at most) the work raster's resolution.
+  const double work_per_image = std::sqrt(std::abs(work_from_image.leftCols<2>().determinant()));
+  const double s = std::min(1.0, work_per_image);
+  cv::Mat small;
+  if (s < 1) {
+    cv::resize(image_bgr, small, cv::Size(), s, s, cv::INTER_AREA);
+  } else {
+    small = image_bgr;
+  }
+  const cv::Rect picture_full = capture::PictureArea(image_bgr);
+  const cv::Rect picture(static_cast<int>(std::ceil(picture_full.x * s)), static_cast<int>(std::ceil(picture_full.y * s)),
+                         static_cast<int>(std::floor(picture_full.width * s)),
+                         static_cast<int>(std::floor(picture_full.height * s)));
+  const cv::Rect inside = picture & cv::Rect(0, 0, small.cols, small.rows);
+  if (inside.width < 4 || inside.height < 4) return false;
+  const cv::Mat lab_small = Features(small(inside), u * s / work_per_image, o);
+  const int band = std::max(2, static_cast<int>(std::lround(o.border_band * std::min(inside.width, inside.height))));
+  const double grow = o.border_head_clearance;
+  std::vector<Feature> background;
+  const int stride = std::max(1, static_cast<int>(std::sqrt(band * (inside.width + 2 * inside.height) / 8000.0)));
+  for (int y = 0; y < inside.height; y += stride) {
+    for (int x = 0; x < inside.width; x += stride) {
+      const bool top = y < band, side = x < band || x >= inside.width - band;
+      if (!top && !side) continue;
+      const Vec w = landmarks::Apply(work_from_image, Vec(inside.x + x + 0.5, inside.y + y + 0.5) / s);
+      // The sides only down to about the mouth: below it they show the shoulders.
+      if (!top && w.y() > centre_work.y() + 0.5 * ry * u) continue;
+      const double ex = (w.x() - centre_work.x()) / (grow * rx * u), ey = (w.y() - centre_work.y()) / (grow * ry * u);
+      if (ex * ex + ey * ey <= 1) continue;  // the head itself (hair may reach the border)
+      background.push_back(lab_small.at<Feature>(y, x));
+    }
+  }
+  if (static_cast<int>(background.size()) < o.min_background_samples) return false;
+  const std::vector<Feature> bg = Clusters(background, 6, 0.02);
+
+  const cv::Mat lab = Features(work, u, o);
+  // Skin: the classified skin inside the face outline away from the brows, eyes, nostrils and lips
+  // (brows share brown hair's colour; the rest is not skin either).
+  std::vector<Feature> skin_samples;
+  for (int y = 0; y < work.rows; ++y) {
+    for (int x = 0; x < work.cols; ++x) {
+      if (skin_area.at<uint8_t>(y, x) && skin.at<uint8_t>(y, x)) skin_samples.push_back(lab.at<Feature>(y, x));
+    }
+  }
+  if (skin_samples.size() < 50) {
+    skin_samples.clear();
+    for (int y = 0; y < work.rows; ++y) {
+      for (int x = 0; x < work.cols; ++x) {
+        if (face_mask.at<uint8_t>(y, x)) skin_samples.push_back(lab.at<Feature>(y, x));
+      }
+    }
+  }
+  const std::vector<Feature> sk = Clusters(skin_samples, 2, 0.15);
+  const cv::Mat d_bg = NearestDistance(lab, bg), d_skin = NearestDistance(lab, sk);
+  // Hair seeds: on the rim, far from the background and from the skin.
+  std::vector<Feature> seeds;
+  for (int y = 0; y < work.rows; ++y) {
+    for (int x = 0; x < work.cols; ++x) {
+      if (region.at<uint8_t>(y, x) && rim.at<uint8_t>(y, x) && d_bg.at<float>(y, x) > o.seed_distance &&
+          d_skin.at<float>(y, x) > o.seed_distance) {
+        seeds.push_back(lab.at<Feature>(y, x));
+      }
+    }
+  }
+  hair->setTo(0);
+  if (static_cast<double>(seeds.size()) < std::max(1.0, o.min_hair_seeds * u * u)) return true;  // no hair
+  const std::vector<Feature> hc = Clusters(seeds, 3, 0.05);
+  const cv::Mat d_hair = NearestDistance(lab, hc);
+  for (int y = 0; y < work.rows; ++y) {
+    for (int x = 0; x < work.cols; ++x) {
+      const float dh = d_hair.at<float>(y, x);
+      if (region.at<uint8_t>(y, x) && dh < d_bg.at<float>(y, x) && dh < d_skin.at<float>(y, x)) {
+        hair->at<uint8_t>(y, x) = 255;
+      }
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 void HairOptions::Check() const {
@@ -78,6 +265,26 @@ void HairOptions::Check() const {
   Require(std::isfinite(skin_luma_tolerance) && skin_luma_tolerance > 0 && skin_luma_tolerance <= 1,
           "hair options: skin_luma_tolerance must be in (0, 1]");
   Require(colour_iterations >= 1 && colour_iterations <= 20, "hair options: colour_iterations must be 1..20");
+  Require(std::isfinite(border_band) && border_band > 0 && border_band <= 0.25,
+          "hair options: border_band must be in (0, 0.25]");
+  Require(std::isfinite(border_head_clearance) && border_head_clearance >= 1 && border_head_clearance <= 3,
+          "hair options: border_head_clearance must be in [1, 3]");
+  Require(min_background_samples >= 10 && min_background_samples <= 1000000,
+          "hair options: min_background_samples must be in [10, 1e6]");
+  Require(std::isfinite(lightness_weight) && lightness_weight >= 0 && lightness_weight <= 4,
+          "hair options: lightness_weight must be in [0, 4]");
+  Require(std::isfinite(smooth_radius) && smooth_radius >= 0 && smooth_radius <= 0.5,
+          "hair options: smooth_radius must be in [0, 0.5] IOD");
+  Require(std::isfinite(texture_radius) && texture_radius > 0 && texture_radius <= 0.5,
+          "hair options: texture_radius must be in (0, 0.5] IOD");
+  Require(std::isfinite(fine_radius) && fine_radius > 0 && fine_radius <= 0.5,
+          "hair options: fine_radius must be in (0, 0.5] IOD");
+  Require(std::isfinite(texture_weight) && texture_weight >= 0 && texture_weight <= 10,
+          "hair options: texture_weight must be in [0, 10]");
+  Require(std::isfinite(seed_distance) && seed_distance > 0 && seed_distance <= 200,
+          "hair options: seed_distance must be in (0, 200] Lab units");
+  Require(std::isfinite(min_hair_seeds) && min_hair_seeds >= 0 && min_hair_seeds <= 10,
+          "hair options: min_hair_seeds must be in [0, 10] IOD^2");
   skin.Check();
 }
 
@@ -184,24 +391,56 @@ HairLayer ExtractHair(const cv::Mat& image_bgr, const Shape& face, const HairOpt
   region.setTo(0, face_mask);
   region &= inside_photo;
 
-  // Candidates in the head region: with the colour model, non-skin or off-skin-brightness pixels;
-  // without, the pixels darker than the skin.
+  // The upper rim of the face (a band around the outline above rim_below_eyes): hair hangs from
+  // it; kRegions learns the hair's colours there, every rule keeps the components touching it.
+  cv::Mat rim;
+  cv::dilate(face_mask, rim, Disc(o.rim_width * u));
+  rim.setTo(0, face_mask);
+  const int rim_bottom = std::clamp(static_cast<int>(std::lround(u * (o.rim_below_eyes - y0))), 0, work.rows);
+  if (rim_bottom < work.rows) rim.rowRange(rim_bottom, work.rows).setTo(0);
+
   cv::Mat hair(work_size, CV_8U, cv::Scalar(0));
-  for (int y = 0; y < work.rows; ++y) {
-    const uint8_t* r = region.ptr<uint8_t>(y);
-    const uint8_t* s = skin.ptr<uint8_t>(y);
-    const uint8_t* l = luma.ptr<uint8_t>(y);
-    uint8_t* h = hair.ptr<uint8_t>(y);
-    for (int x = 0; x < work.cols; ++x) {
-      // With the colour model, a skin-coloured pixel of clearly other brightness than the skin
-      // (brown or blond hair has skin's chroma) is a candidate too.
-      const bool other_luma = std::abs(l[x] - reference) > o.skin_luma_tolerance * reference;
-      // Without it, darkness alone: brown hair shares skin's chroma, so the skin classifier would
-      // call it skin; the reference luma comes from the classified skin inside the face.
-      h[x] = (r[x] && (o.colour_model ? (!s[x] || other_luma) : l[x] < dark_below)) ? 255 : 0;
+  HairRule rule = o.rule;
+  if (rule == HairRule::kRegions) {
+    // Where the face shows skin: the face outline without the features.
+    cv::Mat features(work_size, CV_8U, cv::Scalar(0));
+    auto polygon_of = [&](Part part) {
+      std::vector<Vec> pts;
+      for (int i : landmarks::PartPoints(part)) pts.push_back(to_work(face[i]));
+      return ToPixels(pts);
+    };
+    for (Part part : {Part::kEyeLeft, Part::kEyeRight, Part::kMouth}) {
+      cv::fillPoly(features, std::vector<std::vector<cv::Point>>{polygon_of(part)}, cv::Scalar(255));
+    }
+    for (Part part : {Part::kBrowLeft, Part::kBrowRight, Part::kNose}) {
+      cv::polylines(features, std::vector<std::vector<cv::Point>>{polygon_of(part)}, false, cv::Scalar(255),
+                    std::max(1, static_cast<int>(std::lround(0.12 * u))));
+    }
+    cv::dilate(features, features, Disc(0.08 * u));
+    cv::Mat skin_area = face_mask.clone();
+    skin_area.setTo(0, features);
+    if (!RegionsHair(image_bgr, work, work_from_image, face_mask, skin_area, skin, region, rim, centre_work,
+                     rx, ry, o, &hair)) {
+      rule = HairRule::kDark;  // too few background pixels to model (a close-up)
     }
   }
-  if (o.colour_model && cv::countNonZero(hair) > 0) {
+  if (rule != HairRule::kRegions) {
+    const bool grabcut = rule == HairRule::kGrabCut;
+    for (int y = 0; y < work.rows; ++y) {
+      const uint8_t* r = region.ptr<uint8_t>(y);
+      const uint8_t* sk = skin.ptr<uint8_t>(y);
+      const uint8_t* l = luma.ptr<uint8_t>(y);
+      uint8_t* h = hair.ptr<uint8_t>(y);
+      for (int x = 0; x < work.cols; ++x) {
+        // kGrabCut's candidates: non-skin, or skin-coloured of clearly other brightness than the
+        // skin (brown or blond hair has skin's chroma). kDark: darkness alone; the reference luma
+        // comes from the classified skin inside the face.
+        const bool other_luma = std::abs(l[x] - reference) > o.skin_luma_tolerance * reference;
+        h[x] = (r[x] && (grabcut ? (!sk[x] || other_luma) : l[x] < dark_below)) ? 255 : 0;
+      }
+    }
+  }
+  if (rule == HairRule::kGrabCut && cv::countNonZero(hair) > 0) {
     // GrabCut (Rother et al. 2004): colour mixtures of hair and background with a smoothness
     // term. Certain background: outside the head region and inside the face outline; probable
     // hair: the candidates; probable background: the rest of the region (skin: forehead, ears).
@@ -216,13 +455,7 @@ HairLayer ExtractHair(const cv::Mat& image_bgr, const Shape& face, const HairOpt
   if (o.close_radius > 0) cv::morphologyEx(hair, hair, cv::MORPH_CLOSE, Disc(o.close_radius * u));
   hair &= region;
 
-  // Components touching the upper rim of the face (a band around the outline above
-  // rim_below_eyes) and large enough.
-  cv::Mat rim;
-  cv::dilate(face_mask, rim, Disc(o.rim_width * u));
-  rim.setTo(0, face_mask);
-  const int rim_bottom = std::clamp(static_cast<int>(std::lround(u * (o.rim_below_eyes - y0))), 0, work.rows);
-  if (rim_bottom < work.rows) rim.rowRange(rim_bottom, work.rows).setTo(0);
+  // Components touching the upper rim of the face, and large enough.
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(hair, labels, stats, centroids, 8, CV_32S);
   std::vector<uint8_t> keep(static_cast<size_t>(n), 0);

@@ -5,10 +5,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <Eigen/LU>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "expcap/base/error.h"
@@ -80,7 +83,7 @@ Portrait Render(const samples::Person& person) {
 // luma 82 on skin 117 with the skin's chroma): the test asks for most, not all, and a high median.
 TEST(ExtractHair, ColourModelMatchesTheGeneratedHairRegion) {
   HairOptions options;
-  options.colour_model = true;
+  options.rule = HairRule::kGrabCut;
   std::vector<double> ious;
   for (int id = 0; id < 10; ++id) {
     const samples::Person person = DistinctBackgroundPerson(id, 100 + static_cast<uint64_t>(id));
@@ -121,6 +124,40 @@ TEST(ExtractHair, DarkHairMatchesTheGeneratedHairRegion) {
     std::printf("person %d (dark hair): IoU %.3f\n", id, ious.back());
     EXPECT_GT(ious.back(), 0.8) << "person " << id;
   }
+}
+
+// The generator's own people on their own backgrounds (mid-tone colours mixed with soft shapes,
+// often as dark as the hair), every hair colour it has (black, brown, blond, auburn, grey): the
+// default rule against the generator's hair region. EXPCAP_HAIR_DUMP=DIR writes each frame with
+// the found (red) and true (green) outlines.
+TEST(ExtractHair, GeneratedPeopleOnTheirOwnBackgrounds) {
+  std::vector<double> ious;
+  for (int id = 0; id < 20; ++id) {
+    const samples::Person person = samples::MakePerson(id, 300 + static_cast<uint64_t>(id));
+    const Portrait portrait = Render(person);
+    const HairLayer hair = ExtractHair(portrait.frame, portrait.truth);
+    const cv::Mat found = Rasterise(hair, landmarks::IdentityAffine(), portrait.frame.size());
+    ious.push_back(IoU(found, portrait.true_hair));
+    std::printf("person %2d (hair %3d %3d %3d, background %3d %3d %3d): IoU %.3f\n", id,
+                person.look.hair[0], person.look.hair[1], person.look.hair[2],
+                person.look.background_a[0], person.look.background_a[1],
+                person.look.background_a[2], ious.back());
+    if (const char* dump = std::getenv("EXPCAP_HAIR_DUMP")) {
+      cv::Mat view = portrait.frame.clone();
+      std::vector<std::vector<cv::Point>> c;
+      cv::findContours(found.clone(), c, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+      cv::drawContours(view, c, -1, cv::Scalar(0, 0, 255), 2);
+      c.clear();
+      cv::findContours(portrait.true_hair.clone(), c, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+      cv::drawContours(view, c, -1, cv::Scalar(0, 255, 0), 1);
+      cv::imwrite(std::string(dump) + "/p" + std::to_string(id) + ".png", view);
+    }
+  }
+  std::vector<double> sorted = ious;
+  std::sort(sorted.begin(), sorted.end());
+  const auto good = std::count_if(ious.begin(), ious.end(), [](double v) { return v > 0.7; });
+  std::printf("hair IoU over 20 generated people on their own backgrounds: median %.3f, min %.3f, %d above 0.7\n",
+              0.5 * (sorted[9] + sorted[10]), sorted[0], static_cast<int>(good));
 }
 
 TEST(ExtractHair, RefusesBadInput) {

@@ -1,16 +1,20 @@
 // Hair for caricatures (paper 3.3, Fig. 2f): extracted from the input photograph as a binary mask
 // and warped with the face contour onto the caricature, where viz draws it filled under the lines.
 //
-// Extraction: hair is the non-skin region around the head, connected to it. The image is resampled
-// into a face-aligned work raster (the outer eye corners fix position, rotation and scale), the
-// person's own skin colour is learned inside the face outline (capture's colour segmentation,
-// paper 6.1 step 1) and gives the skin's median brightness; hair candidates are the pixels of the
-// head region (an ellipse around the face, outside the face outline closed over the brows) darker
-// than the skin by `dark_fraction` (brown hair has skin's chroma, so darkness, not the skin
-// classifier, decides); optionally GrabCut separates hair from the background by colour instead
-// (`colour_model`). Components touching the upper rim of the face are kept, cleaned
-// morphologically. Not separable: light hair (default rule), a background as dark as the hair next
-// to the head, hair of the skin's own colour and brightness.
+// Extraction: hair is what is around the head, connected to it, and neither background nor skin.
+// The image is resampled into a face-aligned work raster (the outer eye corners fix position,
+// rotation and scale). The default rule (kRegions) models three colour classes in CIE Lab: the
+// background from the photograph's border (top and sides, inside any black bars, outside the head
+// region), the skin from the face (capture's colour segmentation inside the face outline, paper 6.1
+// step 1), and the hair from what near the face's upper rim is far from both; every pixel of the
+// head region takes the nearest class. So dark hair on a dark background, light hair on a light
+// one and brown hair of skin's chroma are told apart by colour and brightness together, not by
+// darkness alone. The older rules stay options: kDark (darker than the skin by `dark_fraction`:
+// the paper's "dark region around the head", takes a dark background for hair) and kGrabCut
+// (colour mixtures of hair against the background around the head, slower). Components touching
+// the upper rim of the face are kept, cleaned morphologically. Not separable by any of them: hair
+// of the background's own colour right next to the head, hair of the skin's own colour and
+// brightness.
 //
 // Warp: a thin-plate spline (Bookstein 1989) driven by the jaw and brow points of the input face
 // and of the caricature, evaluated backwards (caricature -> input) on a coarse grid and
@@ -30,7 +34,14 @@ namespace expcap::caricature {
 // viz::FaceDrawingExtras::hair takes it as is.
 using HairLayer = viz::MaskLayer;
 
+enum class HairRule {
+  kRegions,  // background / skin / hair colour classes, nearest class (default)
+  kDark,     // darker than the skin
+  kGrabCut,  // GrabCut colour mixtures of hair against the background around the head
+};
+
 struct HairOptions {
+  HairRule rule = HairRule::kRegions;
   // Work raster resolution: pixels per inter-ocular distance (outer eye corners). 64 keeps a
   // 512 x 512 portrait's hair at about its own resolution and the work cheap.
   double work_iod_px = 64;
@@ -52,14 +63,32 @@ struct HairOptions {
   // upper part of the face contour: temples, forehead) are hair; the rim band is `rim_width` wide.
   double rim_below_eyes = 0.4;
   double rim_width = 0.25;
-  // Off (default): darkness decides (paper 3.3: the dark region around the head); on real frames
-  // (lp_d0, lp_d9, cap12) this is the reliable rule, ~0.1 s. On: GrabCut separates hair from the
-  // background by colour (mixtures learned from the head region against the background around
-  // it), which also finds light hair on a background of another colour but is 10-50x slower and
-  // took walls and shadows for hair on those real frames.
-  bool colour_model = false;
-  int colour_iterations = 4;
-  // With the colour model, skin-coloured pixels whose luma differs from the skin's median by more
+  // kRegions: the background is sampled in a band `border_band` (fraction of the picture's smaller
+  // side) along the top and the sides of the photograph, outside the head region grown by
+  // `border_head_clearance`; with fewer than `min_background_samples` such pixels (a close-up
+  // whose head fills the frame) the kDark rule is used instead. Colours are compared in Lab with
+  // the lightness weighted by `lightness_weight`, after a
+  // blur of `smooth_radius` IOD (strands, noise). A pixel is a hair seed when it is at
+  // least `seed_distance` (Lab units) from the background and the skin clusters; seeds within the
+  // rim band (below) train the hair clusters; with fewer than `min_hair_seeds` (IOD^2 area) no
+  // hair is found. The defaults were chosen on 20 generated people on their own backgrounds
+  // (hair_test: median IoU 0.91, every one above 0.84 with them; a lightness weight of 0.5 or no
+  // texture left brown hair on brown skin unfound).
+  double border_band = 0.04;
+  double border_head_clearance = 1.15;
+  int min_background_samples = 200;
+  double lightness_weight = 1.0;
+  double smooth_radius = 0.025;
+  // Texture: the local RMS (within `texture_radius` IOD) of L's fine detail (L minus its blur at
+  // `fine_radius` IOD), times `texture_weight`, is a fourth feature: strands make hair rougher
+  // than skin of its colour, and unlike L's local spread it does not mark the hairline's edge.
+  double texture_radius = 0.04;
+  double fine_radius = 0.015;
+  double texture_weight = 6.0;
+  double seed_distance = 12;
+  double min_hair_seeds = 0.03;
+  int colour_iterations = 4;  // kGrabCut
+  // kGrabCut: skin-coloured pixels whose luma differs from the skin's median by more
   // than this fraction are hair candidates too (brown and blond hair share skin's chroma).
   double skin_luma_tolerance = 0.25;
   // Components smaller than this area (IOD^2) are dropped.
