@@ -156,8 +156,13 @@ TEST(ExtractHair, GeneratedPeopleOnTheirOwnBackgrounds) {
   std::vector<double> sorted = ious;
   std::sort(sorted.begin(), sorted.end());
   const auto good = std::count_if(ious.begin(), ious.end(), [](double v) { return v > 0.7; });
+  const double median = 0.5 * (sorted[9] + sorted[10]);
   std::printf("hair IoU over 20 generated people on their own backgrounds: median %.3f, min %.3f, %d above 0.7\n",
-              0.5 * (sorted[9] + sorted[10]), sorted[0], static_cast<int>(good));
+              median, sorted[0], static_cast<int>(good));
+  // Measured 0.91 / 0.85 (the darkness rule: 0.10, 2 of 20 above 0.7).
+  EXPECT_GT(median, 0.85);
+  EXPECT_GT(sorted[0], 0.75);
+  EXPECT_EQ(good, 20);
 }
 
 TEST(ExtractHair, RefusesBadInput) {
