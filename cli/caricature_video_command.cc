@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <cstdio>
 #include <memory>
-#include <map>
 #include <optional>
 #include <set>
 #include <string>
@@ -68,19 +67,35 @@ landmarks::ShapeSequence TrackWholeVideo(const std::string& video, const std::st
   return track;
 }
 
-// Frames `indices` of the video (8-bit BGR), read in one pass from the start; every index must
-// be found.
-std::map<int64_t, cv::Mat> ReadFrames(const std::string& video, const std::set<int64_t>& indices,
-                                      const capture::VideoReaderOptions& reading) {
+// One pass over the video: frame `keep` (8-bit BGR), and the picture area inside the black bars
+// common to the frames `sampled` (capture::PictureArea per frame; a bar common to all is as wide
+// as the narrowest, so the common picture is the bounding box of the frames' own). Only the kept
+// frame is held, so a huge frame size costs one frame of memory.
+struct ReadBack {
+  cv::Mat frame;
+  cv::Rect picture;
+};
+ReadBack ReadFrameAndPicture(const std::string& video, int64_t keep, const std::set<int64_t>& sampled,
+                             const capture::VideoReaderOptions& reading) {
   auto source = capture::OpenFrameSource(video, reading);
   capture::Frame frame;
-  std::map<int64_t, cv::Mat> out;
-  while (out.size() < indices.size() && source->Read(&frame)) {
-    if (indices.count(frame.index)) out[frame.index] = frame.bgr.clone();
+  ReadBack out;
+  size_t seen = 0;
+  bool kept = false, any = false;
+  while ((!kept || seen < sampled.size()) && source->Read(&frame)) {
+    if (frame.index == keep) {
+      out.frame = frame.bgr.clone();
+      kept = true;
+    }
+    if (sampled.count(frame.index)) {
+      ++seen;
+      const cv::Rect area = capture::PictureArea(frame.bgr);
+      out.picture = any ? (out.picture | area) : area;
+      any = true;
+    }
   }
-  for (int64_t i : indices) {
-    if (!out.count(i)) throw Error(video + ": frame " + std::to_string(i) + " cannot be read again");
-  }
+  if (!kept) throw Error(video + ": frame " + std::to_string(keep) + " cannot be read again");
+  if (!any) out.picture = cv::Rect(0, 0, out.frame.cols, out.frame.rows);
   return out;
 }
 
@@ -126,15 +141,11 @@ void RunCaricatureVideo(const CaricatureVideoArgs& a, const GlobalFlags& flags) 
   // 3. The caricature of that face, its hair from that frame.
   // The neutral frame, and frames spread over the recording to find black bars encoded into the
   // picture (lp_d0 has 27 rows at the bottom): the input is shown without them.
-  std::set<int64_t> wanted = {neutral.frame_index};
-  for (int q = 0; q <= 4; ++q) {
-    wanted.insert(track.frames[(track.frames.size() - 1) * static_cast<size_t>(q) / 4].frame_index);
-  }
-  const std::map<int64_t, cv::Mat> sampled = ReadFrames(a.video, wanted, reading);
-  std::vector<cv::Mat> sampled_frames;
-  for (const auto& [index, bgr] : sampled) sampled_frames.push_back(bgr);
-  const cv::Rect picture = capture::PictureArea(sampled_frames);
-  const cv::Mat& neutral_bgr = sampled.at(neutral.frame_index);
+  std::set<int64_t> sampled;
+  for (size_t q = 0; q <= 4; ++q) sampled.insert(track.frames[(track.frames.size() - 1) * q / 4].frame_index);
+  const ReadBack read_back = ReadFrameAndPicture(a.video, neutral.frame_index, sampled, reading);
+  const cv::Rect picture = read_back.picture;
+  const cv::Mat& neutral_bgr = read_back.frame;
   const MadeCaricature car = maker.Make(neutral.shape, neutral_bgr);
   // 4. Their own motion on it, scaled to the exaggeration (6.3), with their head motion.
   const averaging::Expression own = animation::ExpressionFromMotion(motion, "own");
@@ -157,7 +168,11 @@ void RunCaricatureVideo(const CaricatureVideoArgs& a, const GlobalFlags& flags) 
     animation::WriteFrames(
         [&](int k) {
           // Frames are asked for in order; a video shorter on the second read repeats its last.
-          if (source->Read(&frame)) last = frame.bgr(picture);
+          if (source->Read(&frame)) {
+            // A damaged video may change its frame size: the bars apply where they fit.
+            const cv::Rect fit = picture & cv::Rect(0, 0, frame.bgr.cols, frame.bgr.rows);
+            last = fit.area() > 0 ? frame.bgr(fit) : frame.bgr;
+          }
           return renderer.Render(k, last);
         },
         renderer.num_frames(), anim.fps > 0 ? anim.fps : 25.0, a.output, bar.AsCallback());

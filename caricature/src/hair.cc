@@ -156,36 +156,41 @@ bool RegionsHair(const cv::Mat& image_bgr, const cv::Mat& work, const Affine2d& 
                  const cv::Mat& rim, const Vec& centre_work, double rx, double ry,
                  const HairOptions& o, cv::Mat* hair) {
   const double u = o.work_iod_px;
-  // Background samples from the photograph at (at most) the work raster's resolution.
+  // Background samples from the photograph's border strips (top, left, right, inside the black
+  // bars), each resampled to at most the work raster's resolution: memory and time bounded by the
+  // strips, whatever the photograph's size.
   const double work_per_image = std::sqrt(std::abs(work_from_image.leftCols<2>().determinant()));
   const double s = std::min(1.0, work_per_image);
-  cv::Mat small;
-  if (s < 1) {
-    cv::resize(image_bgr, small, cv::Size(), s, s, cv::INTER_AREA);
-  } else {
-    small = image_bgr;
-  }
-  const cv::Rect picture_full = capture::PictureArea(image_bgr);
-  const cv::Rect picture(static_cast<int>(std::ceil(picture_full.x * s)), static_cast<int>(std::ceil(picture_full.y * s)),
-                         static_cast<int>(std::floor(picture_full.width * s)),
-                         static_cast<int>(std::floor(picture_full.height * s)));
-  const cv::Rect inside = picture & cv::Rect(0, 0, small.cols, small.rows);
-  if (inside.width < 4 || inside.height < 4) return false;
-  const cv::Mat lab_small = Features(small(inside), u * s / work_per_image, o);
-  const int band = std::max(2, static_cast<int>(std::lround(o.border_band * std::min(inside.width, inside.height))));
+  const cv::Rect picture = capture::PictureArea(image_bgr);
+  if (picture.width < 8 || picture.height < 8) return false;
+  const int band = std::max(2, static_cast<int>(std::lround(o.border_band * std::min(picture.width, picture.height))));
   const double grow = o.border_head_clearance;
+  const cv::Rect strips[] = {
+      {picture.x, picture.y, picture.width, band},
+      {picture.x, picture.y + band, band, picture.height - band},
+      {picture.x + picture.width - band, picture.y + band, band, picture.height - band}};
   std::vector<Feature> background;
-  const int stride = std::max(1, static_cast<int>(std::sqrt(band * (inside.width + 2 * inside.height) / 8000.0)));
-  for (int y = 0; y < inside.height; y += stride) {
-    for (int x = 0; x < inside.width; x += stride) {
-      const bool top = y < band, side = x < band || x >= inside.width - band;
-      if (!top && !side) continue;
-      const Vec w = landmarks::Apply(work_from_image, Vec(inside.x + x + 0.5, inside.y + y + 0.5) / s);
-      // The sides only down to about the mouth: below it they show the shoulders.
-      if (!top && w.y() > centre_work.y() + 0.5 * ry * u) continue;
-      const double ex = (w.x() - centre_work.x()) / (grow * rx * u), ey = (w.y() - centre_work.y()) / (grow * ry * u);
-      if (ex * ex + ey * ey <= 1) continue;  // the head itself (hair may reach the border)
-      background.push_back(lab_small.at<Feature>(y, x));
+  for (const cv::Rect& strip : strips) {
+    cv::Mat small;
+    if (s < 1) {
+      cv::resize(image_bgr(strip), small, cv::Size(), s, s, cv::INTER_AREA);
+    } else {
+      small = image_bgr(strip);
+    }
+    if (small.empty()) continue;
+    const double sx = static_cast<double>(strip.width) / small.cols, sy = static_cast<double>(strip.height) / small.rows;
+    const cv::Mat feats = Features(small, u / work_per_image / std::max(sx, sy), o);
+    const int stride = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(small.total()) / 3000.0)));
+    for (int y = 0; y < small.rows; y += stride) {
+      for (int x = 0; x < small.cols; x += stride) {
+        const Vec in_image(strip.x + (x + 0.5) * sx, strip.y + (y + 0.5) * sy);
+        const Vec w = landmarks::Apply(work_from_image, in_image);
+        // The sides only down to about the mouth: below it they show the shoulders.
+        if (&strip != &strips[0] && w.y() > centre_work.y() + 0.5 * ry * u) continue;
+        const double ex = (w.x() - centre_work.x()) / (grow * rx * u), ey = (w.y() - centre_work.y()) / (grow * ry * u);
+        if (ex * ex + ey * ey <= 1) continue;  // the head itself (hair may reach the border)
+        background.push_back(feats.at<Feature>(y, x));
+      }
     }
   }
   if (static_cast<int>(background.size()) < o.min_background_samples) return false;
