@@ -2,6 +2,9 @@
 // part arrangement (caricature/eigenspace.h, paper 3.1-3.2) of a population of faces.
 // expcap eigenspace show SPACE.json [--json] [--picture OUT.png]: variance per component and
 // space, and a picture of the mean face and of +-2 sigma along the first components.
+// expcap eigenspace mouth-population FACES... [--space SPACE.json] -o OUT.json: the mouth population
+// of speech (paper 5.1 (1)) at a grid of caricature intensities: the faces made caricatures by that
+// eigenspace and their mouths measured (speech/population.h; models/mouth_population.json).
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -15,6 +18,7 @@
 #include "expcap/caricature/caricature.h"
 #include "expcap/caricature/eigenspace.h"
 #include "expcap/caricature/face_model.h"
+#include "expcap/speech/population.h"
 #include "expcap/viz/face_drawing.h"
 #include "face_inputs.h"
 #include "progress_bar.h"
@@ -33,6 +37,15 @@ struct BuildArgs {
   int digits = 8;
   std::string provenance;
   bool json = false;
+};
+
+struct MouthArgs {
+  std::vector<std::string> inputs;
+  std::string output, space, provenance;
+  int64_t frame = -1;
+  std::vector<double> shape_grid{1, 1.5, 2, 2.5, 3};
+  std::vector<double> arrangement_grid{1, 1.5, 2, 2.5, 3};
+  int digits = 6;
 };
 
 struct ShowArgs {
@@ -73,6 +86,55 @@ void RunBuild(const BuildArgs& args, const GlobalFlags& flags) {
   } else if (!flags.quiet) {
     std::fprintf(stderr, "eigenspace: %zu faces (%d skipped) -> %s\n", shapes.size(), faces.skipped,
                  args.output.c_str());
+  }
+}
+
+void RunMouthPopulation(const MouthArgs& args, const GlobalFlags& flags) {
+  RequireExtension(args.output, {".json"}, "-o", "a .json file");
+  RequireOutputFolder(args.output, "-o");
+  for (const auto& in : args.inputs) RequireNotAnInput(args.output, in, "-o", "input");
+  if (!args.space.empty()) RequireNotAnInput(args.output, args.space, "-o", "eigenspace (--space)");
+  Require(args.digits == 0 || (args.digits >= 4 && args.digits <= 17), "--digits must be 0 (exact) or in 4..17");
+  for (const auto* g : {&args.shape_grid, &args.arrangement_grid}) {
+    const char* name = g == &args.shape_grid ? "--shape-grid" : "--arrangement-grid";
+    Require(!g->empty() && g->size() <= 64, std::string(name) + ": give 1 to 64 intensities");
+    for (size_t i = 0; i < g->size(); ++i) {
+      Require(std::isfinite((*g)[i]) && (*g)[i] >= 0 && (*g)[i] <= 10, std::string(name) + ": intensities must be in [0, 10]");
+      Require(i == 0 || (*g)[i] > (*g)[i - 1], std::string(name) + ": intensities must ascend");
+    }
+  }
+  car::Eigenspace loaded;
+  if (!args.space.empty()) loaded = car::LoadEigenspace(args.space);
+  const car::Eigenspace& space = args.space.empty() ? car::DefaultEigenspace() : loaded;
+  FaceInputOptions in_options;
+  if (args.frame >= 0) in_options.frame = args.frame;
+  std::vector<lm::Shape> shapes;
+  {
+    ProgressBar bar("reading faces", flags.quiet);
+    const FaceInputs faces = ReadFaceInputs(args.inputs, in_options, bar.AsCallback());
+    for (const auto& f : faces.faces) shapes.push_back(f.shape_in_image);
+  }
+  const std::string provenance =
+      args.provenance.empty() ? std::to_string(shapes.size()) + " faces given to expcap eigenspace mouth-population"
+                              : args.provenance;
+  speech::MouthPopulationTable table;
+  {
+    ProgressBar bar("caricatures", flags.quiet);
+    table = speech::BuildMouthPopulationTable(shapes, space, args.shape_grid, args.arrangement_grid, {}, provenance,
+                                              bar.AsCallback());
+  }
+  speech::SaveMouthPopulationTable(table, args.output, args.digits);
+  if (!flags.quiet) {
+    for (size_t i = 0; i < table.shape.size(); ++i) {
+      for (size_t j = 0; j < table.arrangement.size(); ++j) {
+        const speech::MouthPopulation& p = table.At(i, j);
+        std::fprintf(stderr, "shape %g arrangement %g: %d mouths, width/IOD %.4f +- %.4f, thickness/IOD %.4f +- %.4f\n",
+                     table.shape[i], table.arrangement[j], p.count, p.width_mean, p.width_std, p.thickness_mean,
+                     p.thickness_std);
+      }
+    }
+    std::fprintf(stderr, "mouth population: %zu faces, %zu x %zu intensities -> %s\n", shapes.size(),
+                 table.shape.size(), table.arrangement.size(), args.output.c_str());
   }
 }
 
@@ -212,6 +274,23 @@ void RegisterEigenspace(CLI::App& app, const GlobalFlags& flags) {
   build->add_option("--provenance", build_args->provenance, "Where the faces came from (kept in the file)");
   build->add_flag("--json", build_args->json, "Print a summary as JSON on stdout");
   build->callback([build_args, &flags] { RunBuild(*build_args, flags); });
+
+  auto mouth_args = std::make_shared<MouthArgs>();
+  CLI::App* mouths = group->add_subcommand(
+      "mouth-population", "Mouth width and lip thickness of faces made caricatures, on a grid of intensities (speak)");
+  mouths->add_option("FACES", mouth_args->inputs,
+                     "Faces: .pts, landmarks CSV, track CSV/JSON (with --frame), images, folders")
+      ->required();
+  mouths->add_option("-o,--output", mouth_args->output, "Output mouth population (.json)")->required();
+  mouths->add_option("--space", mouth_args->space, "Eigenspace that makes the caricatures (default: the shipped one)");
+  mouths->add_option("--frame", mouth_args->frame, "Frame index to take from track files");
+  mouths->add_option("--shape-grid", mouth_args->shape_grid, "Shape intensities, ascending")
+      ->delimiter(',')->capture_default_str();
+  mouths->add_option("--arrangement-grid", mouth_args->arrangement_grid, "Arrangement intensities, ascending")
+      ->delimiter(',')->capture_default_str();
+  mouths->add_option("--digits", mouth_args->digits, "Significant digits in the file (0: exact)")->capture_default_str();
+  mouths->add_option("--provenance", mouth_args->provenance, "Where the faces came from (kept in the file)");
+  mouths->callback([mouth_args, &flags] { RunMouthPopulation(*mouth_args, flags); });
 
   auto show_args = std::make_shared<ShowArgs>();
   CLI::App* show = group->add_subcommand("show", "Variance per component and space; a picture of the components");

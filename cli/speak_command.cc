@@ -16,6 +16,8 @@
 #include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/error.h"
+#include "expcap/landmarks/formats.h"
+#include "expcap/speech/population.h"
 #include "expcap/speech/speak.h"
 #include "progress_bar.h"
 
@@ -23,7 +25,7 @@ namespace expcap::cli {
 namespace {
 
 struct SpeakArgs {
-  std::string face, text, text_file, output, csv, cues, sheet;
+  std::string face, text, text_file, output, csv, cues, sheet, mouth_population;
   double rate = speech::MoraTimingOptions{}.morae_per_second;
   double fps = speech::SpeakOptions{}.fps;
   bool no_audio = false;
@@ -47,6 +49,24 @@ std::string ReadTextFile(const std::string& path) {
   return s.str();
 }
 
+// 5.1 builds the shapes from FACE's mouth as closed and relaxed: an open one is said in one line.
+// A 68-point .pts has the inner lips (gap over thickness); other inputs the outer contour only.
+void WarnIfOpen(const FaceInput& input) {
+  speech::OpenMouthCheck check;
+  std::optional<std::vector<Eigen::Vector2d>> raw;
+  if (LowerExtension(input.source.string()) == ".pts") {
+    raw = landmarks::ReadPtsRaw(input.source);
+    if (raw->size() != 68) raw.reset();
+  }
+  check = raw ? speech::CheckOpenMouth68(*raw) : speech::CheckOpenMouthOuter(input.shape_in_image);
+  if (!check.open) return;
+  std::fprintf(stderr,
+               "expcap: warning: %s: the mouth is open (%s %.2f > %.2f); the shapes take it as the closed mouth, "
+               "so every vowel opens further (give a face with the lips closed)\n",
+               input.name.c_str(), check.inner_lips ? "inner-lip gap over lip thickness" : "outer lip height over width",
+               check.value, check.threshold);
+}
+
 void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
   // Every output is checked before anything is written: a failure leaves files as they were.
   RequireExtension(args.output, {".mp4", ".mkv", ".mov"}, "--output", "OUT.mp4 (.mkv, .mov)");
@@ -67,6 +87,9 @@ void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
     RequireOutputFolder(path, option);
     RequireNotAnInput(path, args.face, option, "face file (FACE)");
     if (!args.text_file.empty()) RequireNotAnInput(path, args.text_file, option, "text file (--text-file)");
+    if (!args.mouth_population.empty()) {
+      RequireNotAnInput(path, args.mouth_population, option, "mouth population (--mouth-population)");
+    }
   }
 
   speech::SpeakOptions so;
@@ -90,9 +113,30 @@ void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
     std::fprintf(stderr, "expcap: warning: %s: the caricature breaks %zu drawing constraints after the adjustment\n",
                  input.name.c_str(), c.adjustment.after.size());
   }
-  // The population of 5.1 (1) is the shipped one (811 LFPW faces at intensity 1) whatever the
-  // intensity: the eigenspace keeps no training faces to caricature (speech/README.md).
-  const speech::MouthModel model(c.in_image, speech::DefaultMouthPopulation(), mo);
+  // 5.1 (1): the population is the caricatures at this caricature's intensity (population.h): the
+  // mouth's shape intensity and the arrangement's as drawn (after any backing off), interpolated
+  // in the table of --mouth-population, or of the shipped eigenspace; a --space of the user's
+  // without a table of its own falls back to the faces themselves (intensity 1), which do not
+  // depend on the eigenspace.
+  const double drawn_mouth = 1 + c.intensity_scale * (co.ShapeIntensity(landmarks::Part::kMouth) - 1);
+  const double drawn_arrangement = 1 + c.intensity_scale * (co.arrangement - 1);
+  speech::MouthPopulation population;
+  if (!args.mouth_population.empty()) {
+    population = speech::PopulationAt(speech::LoadMouthPopulationTable(args.mouth_population), drawn_mouth,
+                                      drawn_arrangement);
+  } else if (args.caricature.space.empty()) {
+    population = speech::PopulationAt(speech::DefaultMouthPopulationTable(), drawn_mouth, drawn_arrangement);
+  } else {
+    population = speech::DefaultMouthPopulation();
+    if (!flags.quiet) {
+      std::fprintf(stderr,
+                   "expcap: warning: --space without --mouth-population: mouths classified against the %s "
+                   "(make a table with `expcap eigenspace mouth-population FACES --space SPACE`)\n",
+                   population.provenance.c_str());
+    }
+  }
+  const speech::MouthModel model(c.in_image, population, mo);
+  if (!flags.quiet) WarnIfOpen(input);
   const speech::Utterance u = speech::Speak(model, text, so);
   if (!u.reading.unread.empty() && !flags.quiet) {
     std::string skipped;
@@ -116,6 +160,9 @@ void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
               speech::MoraeToKana(u.reading.morae).c_str(), speech::MoraeToRomaji(u.reading.morae).c_str(),
               u.reading.morae.size(), u.duration_s, u.frames.size(), FormatNumber(u.fps).c_str(),
               u.timing_source.c_str(), u.audio ? ", with sound" : ", silent");
+  std::printf("mouths classified against %s: width/IOD %.3f +- %.3f, thickness/IOD %.3f +- %.3f\n",
+              population.provenance.c_str(), population.width_mean, population.width_std,
+              population.thickness_mean, population.thickness_std);
   std::printf("caricature shape %sx arrangement %sx%s%s; %d of 7 mouth shapes scaled back to the constraints%s%s\n",
               FormatNumber(c.intensity_scale < 1 ? 1 + c.intensity_scale * (co.shape - 1) : co.shape).c_str(),
               FormatNumber(c.intensity_scale < 1 ? 1 + c.intensity_scale * (co.arrangement - 1) : co.arrangement).c_str(),
@@ -146,6 +193,8 @@ void RegisterSpeak(CLI::App& app, const GlobalFlags& flags) {
   sub->add_option("--csv", args->csv, "Also write the 59 points of every frame (track CSV)");
   sub->add_option("--cues", args->cues, "Also write the mouth cues and phonemes (.json or .tsv)");
   sub->add_option("--sheet", args->sheet, "Also draw the six basic mouth shapes (.png)");
+  sub->add_option("--mouth-population", args->mouth_population,
+                  "Mouth population table for --space (expcap eigenspace mouth-population)");
   sub->add_option("--width-weights", args->width_weights, "omega small,medium,large for the width (eq. 3)")
       ->delimiter(',')->expected(3);
   sub->add_option("--opening-weights", args->opening_weights, "omega small,medium,large for the opening")

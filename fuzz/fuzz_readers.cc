@@ -17,6 +17,7 @@
 #include "expcap/landmarks/shape_model.h"
 #include "expcap/library/exchange.h"
 #include "expcap/normalize/motion.h"
+#include "expcap/speech/population.h"
 #include "fuzz_input.h"
 
 namespace expcap::fuzz {
@@ -195,6 +196,24 @@ void EigenspaceJson(const uint8_t* data, size_t size) {
   if (once != twice) Broken("eigenspace JSON text not stable under a round trip");
 }
 
+// speech's mouth population table (speech/src/population_table.cc, models/mouth_population.json,
+// `speak --mouth-population`): an accepted file written exactly and read back gives the same text,
+// and interpolating it anywhere gives finite statistics with positive deviations.
+void MouthPopulationJson(const uint8_t* data, size_t size) {
+  const auto path = WriteInput(data, size, "input.json");
+  const speech::MouthPopulationTable t = speech::LoadMouthPopulationTable(path);
+  const std::string once = speech::MouthPopulationTableToJson(t).dump();
+  const std::string twice =
+      speech::MouthPopulationTableToJson(speech::MouthPopulationTableFromText(once, "written.json")).dump();
+  if (once != twice) Broken("mouth population JSON text not stable under a round trip");
+  for (double s : {0.0, t.shape.front(), 0.5 * (t.shape.front() + t.shape.back()), 11.0}) {
+    const speech::MouthPopulation p = speech::PopulationAt(t, s, 0.5 * (t.arrangement.front() + t.arrangement.back()));
+    if (!(std::isfinite(p.width_mean) && p.width_std > 0 && p.thickness_std > 0)) {
+      Broken("mouth population interpolated to a non-finite or non-positive statistic");
+    }
+  }
+}
+
 }  // namespace
 
 const std::vector<ReaderTarget>& ReaderTargets() {
@@ -205,6 +224,7 @@ const std::vector<ReaderTarget>& ReaderTargets() {
       {"library_csv", &LibraryCsv},    {"video", &Video},
       {"batch_manifest", &BatchManifest}, {"landmarks_csv", &LandmarksCsv},
       {"shape_model_json", &ShapeModelJson}, {"eigenspace_json", &EigenspaceJson},
+      {"mouth_population_json", &MouthPopulationJson},
   };
   return targets;
 }

@@ -11,7 +11,7 @@ BIN=$1
 OUT=$2
 W=$OUT/.work
 rm -rf "$OUT"
-mkdir -p "$W" "$OUT"/{track_csv,shapes_json,pts,motion_json,expression_json,library_json,library_csv,video,batch_manifest,landmarks_csv,shape_model_json,eigenspace_json}
+mkdir -p "$W" "$OUT"/{track_csv,shapes_json,pts,motion_json,expression_json,library_json,library_csv,video,batch_manifest,landmarks_csv,shape_model_json,eigenspace_json,mouth_population_json}
 x() { "$BIN" -q "$@" > /dev/null; }
 small=(--width 80 --height 80 --iod 20)
 x synth -o "$W/clip" --people 2 --expressions happiness --frames 8 "${small[@]}" --seed 1
@@ -63,6 +63,9 @@ printf '0/2\nvideo,person,expression\nclip/p01_happiness.mp4,p01,happiness\n' \
 # A caricature eigenspace (`expcap eigenspace build`) of a few generated faces.
 x synth -o "$W/people" --people 5 --expressions neutral --frames 1 "${small[@]}" --head-motion 0 --seed 3
 x eigenspace build "$W"/people/p*_neutral.truth.csv -o "$OUT/eigenspace_json/space.json" --digits 6
+# speech's mouth population of those faces as caricatures of that eigenspace, on a 2 x 3 grid.
+x eigenspace mouth-population "$W"/people/p*_neutral.truth.csv --space "$OUT/eigenspace_json/space.json" \
+  --shape-grid 1,3 --arrangement-grid 1,2,3 --digits 6 -o "$OUT/mouth_population_json/population.json"
 # An image landmarks CSV as `expcap landmarks` writes it: two faces from the truth (an image name
 # with a comma, quoted) and an image without a face (success 0, empty coordinates).
 awk -F, 'NR == 1 { printf "image,success"; for (i = 0; i < 59; i++) printf ",x_%d", i;

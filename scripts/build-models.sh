@@ -3,6 +3,9 @@
 # through the expcap program (so the files are exactly what a user would build):
 #   models/shape_model_59.json         the tracker's 59-point shape model (PDM)
 #   models/caricature_eigenspace.json  the caricature's default eigenspaces (part shapes + arrangement)
+#   models/mouth_population.json       speech's mouth population: the same faces as caricatures of
+#                                      that eigenspace at shape x arrangement 1, 1.5, 2, 2.5, 3 (slow:
+#                                      ~15 min on 2 cores, the merge adjustment at 3x)
 # Usage: scripts/build-models.sh [BUILD_DIR]   (EXPCAP_SHARED_DATA overrides ../shared/data)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -19,4 +22,8 @@ provenance="$count iBUG 68-point annotations of the LFPW training faces (300-W, 
   --provenance "$provenance"
 "$bin" -q eigenspace build "$faces" -o "$root/models/caricature_eigenspace.json" --digits 7 \
   --provenance "$provenance"
-ls -l "$root/models/shape_model_59.json" "$root/models/caricature_eigenspace.json"
+# 6 significant digits: the statistics are means over ~800 faces (their standard error ~3e-3).
+"$bin" -q eigenspace mouth-population "$faces" --space "$root/models/caricature_eigenspace.json" \
+  --shape-grid 1,1.5,2,2.5,3 --arrangement-grid 1,1.5,2,2.5,3 --digits 6 \
+  -o "$root/models/mouth_population.json" --provenance "$count LFPW training faces (iBUG 68-point annotations, 300-W), mapped to the expcap59 points; statistics only"
+ls -l "$root/models/shape_model_59.json" "$root/models/caricature_eigenspace.json" "$root/models/mouth_population.json"

@@ -14,9 +14,9 @@ find_path(EXPCAP_MECAB_IPADIC_DIR sys.dic
   NO_DEFAULT_PATH REQUIRED)
 
 expcap_add_library(speech
-  SRCS src/kana.cc src/text.cc src/mecab_reader.cc src/timing.cc src/mouth.cc src/population.cc src/synth.cc src/sequence.cc src/speak.cc
-  PUBLIC_LINK expcap::base expcap::landmarks
-  PRIVATE_LINK ${EXPCAP_MECAB_LIBRARY} ${EXPCAP_ESPEAK_NG_LIBRARY} expcap::caricature expcap::capture expcap::viz expcap_opencv
+  SRCS src/kana.cc src/text.cc src/mecab_reader.cc src/timing.cc src/mouth.cc src/population.cc src/population_table.cc src/synth.cc src/sequence.cc src/speak.cc
+  PUBLIC_LINK expcap::base expcap::landmarks expcap::caricature nlohmann_json::nlohmann_json
+  PRIVATE_LINK ${EXPCAP_MECAB_LIBRARY} ${EXPCAP_ESPEAK_NG_LIBRARY} expcap::capture expcap::viz expcap_opencv
                nlohmann_json::nlohmann_json)
 # Library files, not targets, so that the installed export set needs nothing more.
 target_include_directories(expcap_speech SYSTEM PRIVATE ${EXPCAP_MECAB_INCLUDE} ${EXPCAP_ESPEAK_NG_INCLUDE})

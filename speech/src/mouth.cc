@@ -125,6 +125,34 @@ double MeasureOpening(const landmarks::Shape& shape, const landmarks::Shape& clo
   return gap(shape) - gap(closed);
 }
 
+OpenMouthCheck CheckOpenMouth68(const std::vector<Eigen::Vector2d>& p, double threshold) {
+  Require(p.size() == 68, "open-mouth check: expected the 68 iBUG points, got " + std::to_string(p.size()));
+  for (const auto& q : p) Require(q.allFinite(), "open-mouth check: a point is not finite");
+  // iBUG: outer corners 48, 54; outer top 51, bottom 57; inner top 62, bottom 66.
+  const Eigen::Vector2d d = p[54] - p[48];
+  Require(d.norm() > 0, "open-mouth check: the mouth corners coincide");
+  const Eigen::Vector2d x = d.normalized(), y(-x.y(), x.x());
+  const double outer = std::abs((p[57] - p[51]).dot(y));
+  const double gap = std::max(0.0, (p[66] - p[62]).dot(y) * ((p[57] - p[51]).dot(y) < 0 ? -1 : 1));
+  const double lips = outer - gap;
+  OpenMouthCheck c;
+  c.inner_lips = true;
+  c.threshold = threshold;
+  c.value = lips > 1e-9 * d.norm() ? gap / lips : (gap > 0 ? 1e9 : 0.0);
+  c.open = c.value > threshold;
+  return c;
+}
+
+OpenMouthCheck CheckOpenMouthOuter(const landmarks::Shape& face, double threshold) {
+  const MouthFrame f = MouthFrameOf(face);
+  OpenMouthCheck c;
+  c.threshold = threshold;
+  c.value = std::abs((face[landmarks::kLowerLipBottom] - face[landmarks::kUpperLipTop]).dot(f.y_axis)) /
+            MeasureWidth(face);
+  c.open = c.value > threshold;
+  return c;
+}
+
 MouthPopulation MouthPopulationOf(const std::vector<landmarks::Shape>& faces, std::string provenance) {
   std::vector<double> w, t;
   for (const auto& face : faces) {

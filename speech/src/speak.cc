@@ -246,39 +246,86 @@ void WriteSpeechVideo(const Utterance& u, const std::filesystem::path& path, con
   writer->Close();
 }
 
-void WriteMouthSheet(const MouthModel& model, const std::filesystem::path& path, const std::string& title,
-                     const SpeechRenderOptions& render) {
-  render.Check();
+namespace {
+
+const char* ClassName(const Membership& m) {
+  return m.small >= m.medium && m.small >= m.large ? "small" : m.large >= m.medium ? "large" : "medium";
+}
+const char* LipsName(const Membership& m) {
+  return m.small >= m.medium && m.small >= m.large ? "thin" : m.large >= m.medium ? "thick" : "medium";
+}
+
+// One model's cells (7 of them): the face as given, then closed, a, i, u, e, o, each labelled with its
+// measured opening and width over W0; `letter` counts the cells across the sheet.
+void AddMouthCells(const MouthModel& model, const viz::FaceDrawingOptions& o, char* letter,
+                   std::vector<cv::Mat>* frames, std::vector<std::string>* labels) {
   const std::vector<Viseme> shown = {Viseme::kClosed, Viseme::kA, Viseme::kI, Viseme::kU, Viseme::kE, Viseme::kO};
   std::vector<landmarks::Shape> shapes;
   for (Viseme v : shown) shapes.push_back(model.Shape(v));
   const landmarks::Shape closed = model.Shape(Viseme::kClosed);
-  const viz::FaceDrawingOptions o = DrawingOptions(render, 320);
   const landmarks::Affine2d page_from_shape = viz::FitPageFromShape(PageReference(closed, shapes), o);
   const double w0 = model.closed().width;
-  std::vector<cv::Mat> frames = {RenderFrame(model.face(), closed, o, page_from_shape)};
-  char buf[200];
-  auto cls = [](const Membership& m) {
-    return m.small >= m.medium && m.small >= m.large ? "small" : m.large >= m.medium ? "large" : "medium";
-  };
-  const Membership mw = model.width_membership(), mt = model.thickness_membership();
-  std::snprintf(buf, sizeof buf, "(a) input: width %s, lips %s", cls(mw),
-                std::string(cls(mt)) == "small" ? "thin" : std::string(cls(mt)) == "large" ? "thick" : "medium");
-  std::vector<std::string> labels = {buf};
-  const char* letters = "bcdefg";
+  char buf[160];
+  frames->push_back(RenderFrame(model.face(), closed, o, page_from_shape));
+  std::snprintf(buf, sizeof buf, "(%c) %s mouth, %s lips", (*letter)++, ClassName(model.width_membership()),
+                LipsName(model.thickness_membership()));
+  labels->push_back(buf);
   for (size_t k = 0; k < shown.size(); ++k) {
-    frames.push_back(RenderFrame(shapes[k], closed, o, page_from_shape));
-    std::snprintf(buf, sizeof buf, "(%c) %s: open %.2f, width %.2f", letters[k],
-                  std::string(VisemeName(shown[k])).c_str(), MeasureOpening(shapes[k], model.face()) / w0,
+    frames->push_back(RenderFrame(shapes[k], closed, o, page_from_shape));
+    // (A closed mouth measures 1e-16 W0 either way: shown as 0.00, not -0.00.)
+    const double open = MeasureOpening(shapes[k], model.face()) / w0;
+    std::snprintf(buf, sizeof buf, "(%c) %s: open %.2f, wide %.2f", (*letter)++,
+                  std::string(VisemeName(shown[k])).c_str(), std::abs(open) < 0.005 ? 0.0 : open,
                   MeasureWidth(shapes[k]) / w0);
-    labels.push_back(buf);
+    labels->push_back(buf);
   }
+}
+
+}  // namespace
+
+void WriteMouthSheet(const MouthModel& model, const std::filesystem::path& path, const std::string& title,
+                     const SpeechRenderOptions& render) {
+  render.Check();
+  std::vector<cv::Mat> frames;
+  std::vector<std::string> labels;
+  char letter = 'a';
+  AddMouthCells(model, DrawingOptions(render, 320), &letter, &frames, &labels);
   viz::ContactSheetOptions so;
   so.columns = 4;
   so.cell_width_px = 300;
-  std::snprintf(buf, sizeof buf, "%s (opening, width in W0; F width %.2f, opening %.2f, thickness %.2f)",
-                title.c_str(), model.width_factor(), model.opening_factor(), model.thickness_factor());
-  so.title = buf;
+  char buf[120];
+  std::snprintf(buf, sizeof buf, ": F width %.2f, opening %.2f, thickness %.2f (open, wide: over W0)",
+                model.width_factor(), model.opening_factor(), model.thickness_factor());
+  so.title = title + buf;
+  viz::WriteContactSheet(frames, labels, path, so);
+}
+
+void WriteMouthSheets(const std::vector<std::pair<const MouthModel*, std::string>>& models,
+                      const std::filesystem::path& path, const std::string& title, int cell_px,
+                      const SpeechRenderOptions& render) {
+  render.Check();
+  Require(!models.empty(), "mouth sheets: no face");
+  Require(cell_px >= 64 && cell_px <= 1024, "mouth sheets: cell size must be in [64, 1024] px");
+  std::vector<cv::Mat> frames;
+  std::vector<std::string> labels;
+  char letter = 'a';
+  for (const auto& [model, name] : models) {
+    Require(model != nullptr, "mouth sheets: no model");
+    std::vector<cv::Mat> f;
+    std::vector<std::string> l;
+    AddMouthCells(*model, DrawingOptions(render, cell_px), &letter, &f, &l);
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "(%c) %s: F %.2f, %.2f, %.2f", letter - 7, name.c_str(), model->width_factor(),
+                  model->opening_factor(), model->thickness_factor());
+    l[0] = buf;
+    frames.insert(frames.end(), f.begin(), f.end());
+    labels.insert(labels.end(), l.begin(), l.end());
+  }
+  viz::ContactSheetOptions so;
+  so.columns = 7;
+  so.cell_width_px = cell_px;
+  so.label_px = std::max(8.0, cell_px / 20.0);
+  so.title = title;
   viz::WriteContactSheet(frames, labels, path, so);
 }
 

@@ -17,6 +17,7 @@
 #include "expcap/landmarks/image_landmarks.h"
 #include "expcap/landmarks/shape_model.h"
 #include "expcap/samples/synthetic.h"
+#include "expcap/speech/population.h"
 #include "fuzz_readers.h"
 #include "test_support.h"
 
@@ -123,6 +124,13 @@ TEST(FuzzRegressions, WellFormedFilesAreAccepted) {
   for (int i = 0; i < 6; ++i) faces.push_back(samples::MakePerson(i, 10 + static_cast<uint64_t>(i)).neutral_in_face);
   caricature::SaveEigenspace(caricature::BuildEigenspace(faces), dir / "space.json", 6);
   EXPECT_NO_THROW(Read("eigenspace_json", ReadBytes(dir / "space.json")));
+
+  // A mouth population table as `expcap eigenspace mouth-population --digits 6` writes it.
+  speech::SaveMouthPopulationTable(
+      speech::BuildMouthPopulationTable(faces, caricature::BuildEigenspace(faces), {1, 2}, {1, 3}), dir / "pop.json", 6);
+  EXPECT_NO_THROW(Read("mouth_population_json", ReadBytes(dir / "pop.json")));
+  EXPECT_NE(ErrorOf("mouth_population_json", "{\"format\": \"expcap-mouth-population\"}").find("format_version"),
+            std::string::npos);
 }
 
 }  // namespace

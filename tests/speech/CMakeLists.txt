@@ -2,8 +2,9 @@
 # faces, sequencing, synthesis and the `expcap speak` command.
 expcap_add_test(speech text SRCS text_test.cc LINK expcap::speech)
 expcap_add_test(speech mouth SRCS mouth_test.cc LINK expcap::speech expcap::samples expcap::normalize expcap::caricature)
-expcap_add_test(speech synth SRCS synth_test.cc LINK expcap::speech expcap::samples)
+expcap_add_test(speech population SRCS population_test.cc LINK expcap::speech expcap::samples expcap::caricature)
+expcap_add_test(speech synth SRCS synth_test.cc LINK expcap::speech expcap::samples expcap::caricature)
 expcap_add_test(speech sequence SRCS sequence_test.cc LINK expcap::speech expcap::samples)
 expcap_add_test(speech speak_cli SRCS speak_cli_test.cc
-  LINK expcap::landmarks expcap::samples expcap::caricature nlohmann_json::nlohmann_json)
+  LINK expcap::landmarks expcap::samples expcap::caricature expcap::speech nlohmann_json::nlohmann_json)
 add_dependencies(speech_speak_cli expcap)

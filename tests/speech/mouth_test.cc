@@ -13,6 +13,8 @@
 #include "expcap/normalize/canonical.h"
 #include "expcap/samples/synthetic.h"
 #include "expcap/speech/mouth.h"
+#include "expcap/speech/population.h"
+#include "expcap/speech/speak.h"
 #include "test_support.h"
 
 namespace expcap::speech {
@@ -261,6 +263,170 @@ TEST(BasicShapes, AFaceBreakingTheConstraintsIsAdjustedFirstSoEveryShapeIsSound)
   for (int k = 0; k < 47; ++k) EXPECT_EQ(kept.face()[k], face[k]);
 }
 
+// What must be shown (issue 10): three CARICATURES with small, medium and large mouths and thick,
+// medium and thin lips (the generated mouths above put through MakeCaricature with the shipped
+// eigenspace at the default intensities, classified against the shipped population at those
+// intensities): their six shapes keep each caricature's own mouth (Delta-D), follow the orders
+// of opening and width, and break no constraint. The sheet is Fig. 4/5; with EXPCAP_FIGURE_DIR
+// set it is written there (speech/doc/mouth_shapes.png, the README figure).
+TEST(BasicShapes, ThreeCaricaturesKeepTheirMouthsFollowTheOrdersAndBreakNoConstraint) {
+  const caricature::CaricatureOptions co;  // the caricature command's defaults (2.5, 2)
+  const MouthPopulation pop = PopulationAt(DefaultMouthPopulationTable(), co.shape, co.arrangement);
+  std::vector<MouthModel> models;
+  std::vector<std::string> names;
+  const char* short_names[] = {"small, thick", "medium", "large, thin"};  // width, lips
+  int index = 0;
+  // Milder than ThreeMouths(): the caricature exaggerates the mouth's difference from the mean
+  // further (2.5x), and thin lips 0.6 would be drawn crossed.
+  const std::vector<Named> three = {{"small mouth, thick lips", FaceWithMouth(0.86, 1.32)},
+                                    {"medium mouth, medium lips", FaceWithMouth(1.0, 1.0)},
+                                    {"large mouth, thin lips", FaceWithMouth(1.12, 0.82)}};
+  for (const auto& [name, face] : three) {
+    const caricature::Caricature c = caricature::MakeCaricature(face, caricature::DefaultEigenspace(), co);
+    ASSERT_TRUE(c.adjustment.ok()) << name;
+    ASSERT_EQ(c.intensity_scale, 1.0) << name;
+    const Shape& car = c.in_image;
+    models.emplace_back(car, pop);
+    const MouthModel& model = models.back();
+    names.push_back(short_names[index++]);
+    ASSERT_FALSE(model.face_adjusted()) << name;
+    // The caricature's own mouth, exactly: the closed shape is the caricature.
+    for (int k = 0; k < landmarks::kNumPoints; ++k) {
+      EXPECT_LT((model.Shape(Viseme::kClosed)[k] - car[k]).norm(), 1e-9) << name << " point " << k;
+    }
+    // Delta-D is added to every shape: against the same caricature with its mouth replaced by the
+    // quadratic approximation, every shape differs by Delta-D exactly (no fitting: same parameters).
+    const ClosedMouth cm = FitClosedMouth(car);
+    Shape smooth = car;
+    for (int j = 0; j < 12; ++j) smooth[47 + j] = car[47 + j] - cm.frame.ToFace(cm.delta_d[j]) + cm.frame.origin;
+    MouthOptions o;
+    o.fit_to_face = false;
+    const MouthModel real(car, pop, o), approx(smooth, pop, o);
+    for (Viseme v : kAllVisemes) {
+      for (int j = 0; j < 12; ++j) {
+        const Eigen::Vector2d diff = cm.frame.ToMouth(real.Shape(v)[47 + j]) - cm.frame.ToMouth(approx.Shape(v)[47 + j]);
+        EXPECT_LT((diff - cm.delta_d[j]).norm(), 1e-6) << name << " " << VisemeName(v) << " point " << 47 + j;
+      }
+    }
+    ExpectOrdersAndLayout(name, car, model);
+    for (Viseme v : kAllVisemes) {
+      const auto violations = caricature::CheckConstraints(model.Shape(v));
+      EXPECT_TRUE(violations.empty()) << name << " " << VisemeName(v) << ": "
+                                      << (violations.empty() ? "" : caricature::Describe(violations.front()));
+    }
+    std::printf("%s caricature: width/IOD %.3f, thickness/IOD %.3f; F width %.2f, opening %.2f, thickness %.2f; "
+                "a opens %.2f W0; %d of 7 shapes scaled back\n",
+                name, model.closed().width / car.InterOcularDistance(),
+                model.closed().thickness() / car.InterOcularDistance(), model.width_factor(), model.opening_factor(),
+                model.thickness_factor(), MeasureOpening(model.Shape(Viseme::kA), car) / model.closed().width,
+                model.shapes_scaled());
+  }
+  // The classes against the caricatures' own population (shape 2.5, arrangement 2).
+  EXPECT_GT(models[0].width_membership().small, 0.5);
+  EXPECT_GT(models[0].thickness_membership().large, 0.5);
+  EXPECT_GT(models[2].width_membership().large, 0.5);
+  EXPECT_GT(models[2].thickness_membership().small, 0.5);
+  EXPECT_GT(models[1].width_membership().medium, 0.5);
+  EXPECT_GT(models[0].width_factor(), models[2].width_factor());
+  testing::TempDir dir;
+  const char* figures = std::getenv("EXPCAP_FIGURE_DIR");
+  const std::filesystem::path sheet =
+      figures != nullptr && *figures != 0 ? std::filesystem::path(figures) / "mouth_shapes.png" : dir / "sheet.png";
+  std::vector<std::pair<const MouthModel*, std::string>> rows;
+  for (size_t k = 0; k < models.size(); ++k) rows.push_back({&models[k], names[k]});
+  WriteMouthSheets(rows, sheet,
+                   "Caricatures (shape 2.5, arrangement 2) of three mouths and their six shapes (open, wide: over W0)",
+                   170);
+  EXPECT_GT(std::filesystem::file_size(sheet), 1000u);
+}
+
+// A generated face as the 68 iBUG points, the inner lips on the seam between the outer lips (a
+// closed mouth), then the lower lip (outer and inner) lowered by `gap` face units.
+std::vector<Eigen::Vector2d> Ibug68WithGap(double gap, double* lips) {
+  const Shape face = BaseFace();
+  std::vector<Eigen::Vector2d> p(68);
+  for (int i = 0; i < 28; ++i) p[static_cast<size_t>(i)] = face[i];
+  p[28] = 0.5 * (face[27] + face[28]);
+  for (int i = 29; i < 60; ++i) p[static_cast<size_t>(i)] = face[i - 1];
+  const MouthFrame f = MouthFrameOf(face);
+  // iBUG outer upper 49..53 (50, 51, 52 in the middle), lower 55..59 (58, 57, 56 facing them).
+  p[60] = p[48];
+  p[64] = p[54];
+  const std::array<std::pair<int, int>, 3> facing = {std::pair{50, 58}, std::pair{51, 57}, std::pair{52, 56}};
+  const std::array<std::pair<int, int>, 3> inner = {std::pair{61, 67}, std::pair{62, 66}, std::pair{63, 65}};
+  for (size_t k = 0; k < 3; ++k) {
+    const Eigen::Vector2d seam = 0.5 * (p[static_cast<size_t>(facing[k].first)] + p[static_cast<size_t>(facing[k].second)]);
+    p[static_cast<size_t>(inner[k].first)] = seam;
+    p[static_cast<size_t>(inner[k].second)] = seam;
+  }
+  *lips = f.ToMouth(p[57]).y() - f.ToMouth(p[51]).y();
+  for (int i : {55, 56, 57, 58, 59, 65, 66, 67}) p[static_cast<size_t>(i)] += gap * f.y_axis;
+  return p;
+}
+
+TEST(OpenMouth, TheInnerLipGapOverTheLipsThicknessIsMeasured) {
+  for (double ratio : {0.0, 0.2, 0.45, 0.55, 1.0, 2.0}) {
+    double lips = 0;
+    Ibug68WithGap(0, &lips);
+    const auto p = Ibug68WithGap(ratio * lips, &lips);
+    const OpenMouthCheck c = CheckOpenMouth68(p);
+    EXPECT_TRUE(c.inner_lips);
+    EXPECT_NEAR(c.value, ratio, 1e-9);
+    EXPECT_EQ(c.open, ratio > kOpenMouthGapRatio) << ratio;
+  }
+  // The 59 points of the closed face are the generated face itself.
+  double lips = 0;
+  const Shape mapped = landmarks::ShapeFromIbug68(Ibug68WithGap(0, &lips));
+  for (int k = 0; k < landmarks::kNumPoints; ++k) EXPECT_LT((mapped[k] - BaseFace()[k]).norm(), 1e-12);
+  EXPECT_FALSE(CheckOpenMouthOuter(mapped).open);
+  EXPECT_THROW(CheckOpenMouth68(std::vector<Eigen::Vector2d>(59, Eigen::Vector2d::Zero())), Error);
+}
+
+TEST(OpenMouth, TheOuterContourCheckFlagsATallMouth) {
+  // Outer lips opened to a height of 0.8 of the width: flagged; the relaxed mouth is not.
+  double lips = 0;
+  Ibug68WithGap(0, &lips);
+  const Shape face = BaseFace();
+  const double width = MeasureWidth(face);
+  EXPECT_FALSE(CheckOpenMouthOuter(face).open);
+  const Shape open = landmarks::ShapeFromIbug68(Ibug68WithGap(0.8 * width - lips, &lips));
+  const OpenMouthCheck c = CheckOpenMouthOuter(open);
+  EXPECT_FALSE(c.inner_lips);
+  EXPECT_NEAR(c.value, 0.8, 1e-6);
+  EXPECT_TRUE(c.open);
+}
+
+// On the real annotations, whose inner lips say whether the mouth is open: how often the outer
+// contour's check (all a 59-point face has) is wrong. A mouth counted closed here has the inner
+// lips apart by at most a quarter of their thickness.
+TEST(RealShapes, OpenMouthsOfLfpwAndTheOuterContoursFalseAlarms) {
+  EXPCAP_REQUIRE_SHARED_DATA("shapes/lfpw_train_68pt");
+  const auto dir = testing::SharedDataDir() / "shapes/lfpw_train_68pt";
+  int open = 0, closed = 0, found = 0, false_alarms = 0, total = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().extension() != ".pts") continue;
+    const auto raw = landmarks::ReadPtsRaw(e.path());
+    const OpenMouthCheck inner = CheckOpenMouth68(raw);
+    const OpenMouthCheck outer = CheckOpenMouthOuter(landmarks::ShapeFromIbug68(raw));
+    ++total;
+    if (inner.open) {
+      ++open;
+      found += outer.open ? 1 : 0;
+    } else if (inner.value <= 0.25) {
+      ++closed;
+      false_alarms += outer.open ? 1 : 0;
+    }
+  }
+  EXPECT_TRUE(CheckOpenMouth68(landmarks::ReadPtsRaw(dir / "image_0001.pts")).open)
+      << "LFPW image_0001, an open smile";
+  std::printf("%d LFPW faces: %d open (inner-lip gap > %.2f of the lips' thickness); the outer contour (height/width > "
+              "%.2f) finds %d of them and flags %d of the %d closed ones\n",
+              total, open, kOpenMouthGapRatio, kOpenMouthOuterAspect, found, false_alarms, closed);
+  EXPECT_EQ(total, 811);
+  EXPECT_GT(open, 100);
+  EXPECT_LT(false_alarms, closed / 50) << "the outer check should rarely flag a closed mouth";
+}
+
 TEST(Options, RefusesBadWeightsAndBases) {
   MouthOptions o;
   o.width_weights[1] = -1;
@@ -315,72 +481,8 @@ TEST(RealShapes, NoSpeechShapeBreaksTheLayoutOnRealFaces) {
   EXPECT_GT(faces, 700);
 }
 
-// Over the 811 real shapes made real caricatures (caricature::MakeCaricature with the shipped
-// eigenspace, shape and arrangement both at k, the merge adjustment on): no speech shape breaks a
-// drawing constraint (caricature::CheckConstraints), nor speech's own layout where the caricature
-// keeps it. All 811 faces at 1x, every 4th at 2x and 3x (timings printed). The population for the classification
-// at k is that of the caricatures themselves, as 5.1 (1) asks; printed, for the README.
-TEST(RealShapes, NoSpeechShapeBreaksAConstraintOnRealCaricaturesAt1To3x) {
-  EXPCAP_REQUIRE_SHARED_DATA("shapes/lfpw_train_68pt");
-  const std::vector<Shape> faces = LfpwShapes();
-  const caricature::Eigenspace& space = caricature::DefaultEigenspace();
-  for (double k : {1.0, 2.0, 3.0}) {
-    // The merge adjustment takes ~30 ms a face at 2x and ~170 ms at 3x (load 6 on 2 cores): every
-    // 8th face (102) at 2x, every 16th (51) at 3x, so that the test takes seconds; at 1x all 811.
-    const size_t stride = k > 2 ? 16 : k > 1 ? 8 : 1;
-    const auto t0 = std::chrono::steady_clock::now();
-    caricature::CaricatureOptions co;
-    co.shape = k;
-    co.arrangement = k;
-    std::vector<Shape> caricatures;
-    int broken = 0, failed = 0;
-    for (size_t i = 0; i < faces.size(); i += stride) {
-      const Shape& f = faces[i];
-      try {
-        const caricature::Caricature c = caricature::MakeCaricature(f, space, co);
-        if (c.adjustment.ok()) {
-          caricatures.push_back(c.in_image);
-        } else {
-          ++broken;  // the annotation breaks the constraints beyond repair; not spoken
-        }
-      } catch (const Error&) {
-        ++failed;
-      }
-    }
-    const auto t1 = std::chrono::steady_clock::now();
-    const MouthPopulation pop = MouthPopulationOf(caricatures, "LFPW caricatures");
-    int spoken = 0, degenerate = 0, scaled = 0, adjusted = 0;
-    for (const Shape& face : caricatures) {
-      std::optional<MouthModel> built;
-      try {
-        built.emplace(face, pop);
-      } catch (const Error&) {
-        ++degenerate;  // a mouth point beyond its corners (a profile view): no closed mouth to fit
-        continue;
-      }
-      ++spoken;
-      ASSERT_TRUE(built->constraints_held()) << "k " << k;
-      if (built->face_adjusted()) ++adjusted;
-      for (Viseme v : kAllVisemes) {
-        const auto violations = caricature::CheckConstraints(built->Shape(v));
-        ASSERT_TRUE(violations.empty()) << "k " << k << " " << VisemeName(v) << ": "
-                                        << caricature::Describe(violations.front());
-        if (MouthLayoutProblem(face).empty()) {
-          ASSERT_EQ(MouthLayoutProblem(built->Shape(v)), "") << "k " << k << " " << VisemeName(v);
-        }
-      }
-      scaled += built->shapes_scaled();
-    }
-    const auto t2 = std::chrono::steady_clock::now();
-    std::printf("k %.0f: %zu caricatures (%d left broken by the caricature, %d failed), %d spoken, %d with a "
-                "degenerate mouth; %d faces adjusted by the mouth model, %d of %d shapes scaled back; "
-                "population width/IOD %.3f +- %.3f, thickness/IOD %.3f +- %.3f; %.1f s caricatures, %.1f s mouths\n",
-                k, caricatures.size(), broken, failed, spoken, degenerate, adjusted, scaled, 7 * spoken,
-                pop.width_mean, pop.width_std, pop.thickness_mean, pop.thickness_std,
-                std::chrono::duration<double>(t1 - t0).count(), std::chrono::duration<double>(t2 - t1).count());
-    EXPECT_GT(spoken, static_cast<int>(faces.size() / stride) * 9 / 10) << k;
-  }
-}
+// Over the 811 real shapes as real caricatures at 1x-3x: tests/speech/population_test.cc
+// (RealCaricatures), with the population `expcap speak` uses at each intensity.
 
 }  // namespace
 }  // namespace expcap::speech

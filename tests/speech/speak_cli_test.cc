@@ -12,6 +12,8 @@
 #include "expcap/landmarks/formats.h"
 #include "expcap/landmarks/image_landmarks.h"
 #include "expcap/samples/synthetic.h"
+#include "expcap/speech/mouth.h"
+#include "expcap/speech/population.h"
 #include "test_support.h"
 
 namespace expcap::speech {
@@ -144,6 +146,117 @@ TEST(SpeakCli, SpeaksTheCaricatureTheCaricatureCommandDraws) {
   EXPECT_GT(MaxDifference(custom, by_default), 1.0);
 }
 
+// The generated face as 68 iBUG points (inner lips on the seam), the lower lip lowered by `gap`
+// times the lips' thickness: with the inner lips `speak` can tell an open mouth.
+std::filesystem::path WriteIbug68(const TempDir& dir, const std::string& name, double gap) {
+  landmarks::Shape face = samples::MeanNeutralShape() * 120.0;
+  for (int k = 0; k < landmarks::kNumPoints; ++k) face[k] += Eigen::Vector2d(300, 260);
+  std::vector<Eigen::Vector2d> p(68);
+  for (int i = 0; i < 28; ++i) p[static_cast<size_t>(i)] = face[i];
+  p[28] = 0.5 * (face[27] + face[28]);
+  for (int i = 29; i < 60; ++i) p[static_cast<size_t>(i)] = face[i - 1];
+  p[60] = p[48];
+  p[64] = p[54];
+  for (auto [up, low, in_up, in_low] : {std::array{50, 58, 61, 67}, std::array{51, 57, 62, 66}, std::array{52, 56, 63, 65}}) {
+    const Eigen::Vector2d seam = 0.5 * (p[static_cast<size_t>(up)] + p[static_cast<size_t>(low)]);
+    p[static_cast<size_t>(in_up)] = p[static_cast<size_t>(in_low)] = seam;
+  }
+  const double lips = p[57].y() - p[51].y();
+  for (int i : {55, 56, 57, 58, 59, 65, 66, 67}) p[static_cast<size_t>(i)].y() += gap * lips;
+  const auto path = dir / name;
+  landmarks::WritePtsRaw(p, path);
+  return path;
+}
+
+TEST(SpeakCli, AnOpenMouthIsSaidInOneLine) {
+  if (ExpcapBinary().empty()) GTEST_SKIP() << "expcap binary unknown";
+  TempDir dir;
+  const std::string bin = Q(ExpcapBinary()) + " speak ";
+  auto warnings = [&](const std::filesystem::path& face) {
+    const auto r = RunCommand(bin + Q(face) + " --text あ --no-audio -o " + Q(dir / "o.mp4"));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    std::vector<std::string> lines;
+    std::istringstream in(r.err);
+    for (std::string line; std::getline(in, line);) {
+      if (line.find("warning") != std::string::npos) lines.push_back(line);
+    }
+    return lines;
+  };
+  EXPECT_TRUE(warnings(WriteIbug68(dir, "closed.pts", 0.0)).empty());
+  EXPECT_TRUE(warnings(WriteIbug68(dir, "ajar.pts", 0.3)).empty());  // parted by 0.3 of the lips
+  const auto open = warnings(WriteIbug68(dir, "open.pts", 0.9));
+  ASSERT_EQ(open.size(), 1u);
+  EXPECT_NE(open[0].find("open.pts: the mouth is open (inner-lip gap over lip thickness 0.90 > 0.50)"),
+            std::string::npos) << open[0];
+  // A 59-point face: the outer contour's height over width (0.9 / (1 + 0.9) of a thick mouth).
+  const landmarks::Shape tall = landmarks::ReadPts(WriteIbug68(dir, "tall68.pts", 3.0));
+  landmarks::WritePts(tall, dir / "tall59.pts");
+  const auto outer = warnings(dir / "tall59.pts");
+  ASSERT_EQ(outer.size(), CheckOpenMouthOuter(tall).open ? 1u : 0u);
+  ASSERT_TRUE(CheckOpenMouthOuter(tall).open) << CheckOpenMouthOuter(tall).value;
+  EXPECT_NE(outer[0].find("outer lip height over width"), std::string::npos) << outer[0];
+}
+
+// The population speak classifies against is the shipped table at the caricature's intensities
+// (the mouth's shape intensity and the arrangement's), printed on the summary; a --space of the
+// user's falls back to the faces at intensity 1 (one warning line) unless a table is given.
+TEST(SpeakCli, ThePopulationIsThatOfTheCaricaturesIntensity) {
+  if (ExpcapBinary().empty()) GTEST_SKIP() << "expcap binary unknown";
+  TempDir dir;
+  const auto face = WritePerson(dir);
+  const std::string bin = Q(ExpcapBinary()) + " speak " + Q(face) + " --text あ --no-audio -o " + Q(dir / "p.mp4") + " ";
+  auto line = [](const std::string& out) {
+    const size_t at = out.find("mouths classified against ");
+    return at == std::string::npos ? std::string() : out.substr(at, out.find('\n', at) - at);
+  };
+  auto expected = [](const MouthPopulation& p) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, ": width/IOD %.3f +- %.3f, thickness/IOD %.3f +- %.3f", p.width_mean, p.width_std,
+                  p.thickness_mean, p.thickness_std);
+    return std::string(buf);
+  };
+  const MouthPopulationTable& table = DefaultMouthPopulationTable();
+  for (const auto& [flags, shape, arrangement] :
+       {std::tuple{std::string(""), 2.5, 2.0}, std::tuple{std::string("--shape 1 --arrangement 1"), 1.0, 1.0},
+        std::tuple{std::string("--shape 2 --arrangement 3 --part mouth=1.25"), 1.25, 3.0}}) {
+    const auto r = RunCommand(bin + flags);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::string got = line(r.out);
+    const MouthPopulation want = PopulationAt(table, shape, arrangement);
+    EXPECT_NE(got.find(expected(want)), std::string::npos) << flags << ": " << got << " vs " << expected(want);
+    EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  }
+  // A user's eigenspace: the fallback, said once; with a table of its own, that table.
+  std::vector<landmarks::Shape> people;
+  for (int k = 10; k < 40; ++k) people.push_back(samples::MakePerson(k, 11, 100.0).neutral_in_face);
+  caricature::SaveEigenspace(caricature::BuildEigenspace(people, {}, "30 generated people"), dir / "space.json");
+  const auto fallback = RunCommand(bin + "--space " + Q(dir / "space.json"));
+  ASSERT_EQ(fallback.exit_code, 0) << fallback.err;
+  EXPECT_NE(line(fallback.out).find(expected(DefaultMouthPopulation())), std::string::npos) << fallback.out;
+  const size_t first = fallback.err.find("warning");
+  EXPECT_NE(first, std::string::npos) << fallback.err;
+  EXPECT_EQ(fallback.err.find("warning", first + 1), std::string::npos) << fallback.err;
+  EXPECT_NE(fallback.err.find("--space without --mouth-population"), std::string::npos) << fallback.err;
+  std::filesystem::create_directories(dir / "people");
+  for (size_t k = 0; k < people.size(); ++k) {
+    landmarks::WritePts(people[k], dir / "people" / ("person" + std::to_string(k) + ".pts"));
+  }
+  const auto built = RunCommand(Q(ExpcapBinary()) + " -q eigenspace mouth-population " + Q(dir / "people") + " --space " +
+                                Q(dir / "space.json") + " --shape-grid 1,3 --arrangement-grid 1,2 -o " +
+                                Q(dir / "pop.json") + " --provenance 'thirty people'");
+  ASSERT_EQ(built.exit_code, 0) << built.err;
+  const MouthPopulationTable own = LoadMouthPopulationTable(dir / "pop.json");
+  EXPECT_EQ(own.training_size, 30);
+  EXPECT_EQ(own.space, "30 generated people");
+  const auto with_table = RunCommand(bin + "--space " + Q(dir / "space.json") + " --mouth-population " +
+                                     Q(dir / "pop.json") + " --shape 2 --arrangement 1.5");
+  ASSERT_EQ(with_table.exit_code, 0) << with_table.err;
+  EXPECT_NE(line(with_table.out).find("thirty people as caricatures at shape 2, arrangement 1.5 (interpolated)"),
+            std::string::npos) << with_table.out;
+  EXPECT_NE(line(with_table.out).find(expected(PopulationAt(own, 2, 1.5))), std::string::npos) << with_table.out;
+  EXPECT_EQ(with_table.err.find("warning"), std::string::npos) << with_table.err;
+}
+
 TEST(SpeakCli, BadInputIsOneLineErrorAndWritesNothing) {
   if (ExpcapBinary().empty()) GTEST_SKIP() << "expcap binary unknown";
   TempDir dir;
@@ -163,6 +276,8 @@ TEST(SpeakCli, BadInputIsOneLineErrorAndWritesNothing) {
       bin + Q(face) + " --text あ -o " + Q(dir / "a.mp4") + " --shape -1",
       bin + Q(face) + " --text あ -o " + Q(dir / "a.mp4") + " --part lips=2",
       bin + Q(face) + " --text あ -o " + Q(dir / "a.mp4") + " --rule median",
+      bin + Q(face) + " --text あ -o " + Q(dir / "a.mp4") + " --mouth-population " + Q(dir / "bad_space.json"),
+      bin + Q(face) + " --text あ -o " + Q(dir / "a.mp4") + " --mouth-population " + Q(dir / "none.json"),
   };
   {
     std::ofstream(dir / "bad_space.json") << "{\"format\": \"expcap-eigenspace\", \"parts\": [1, 2";

@@ -6,7 +6,9 @@
 #include <gtest/gtest.h>
 
 #include "expcap/base/error.h"
+#include "expcap/caricature/caricature.h"
 #include "expcap/samples/synthetic.h"
+#include "expcap/speech/population.h"
 #include "expcap/speech/sequence.h"
 #include "expcap/speech/synth.h"
 #include "expcap/speech/text.h"
@@ -96,43 +98,81 @@ TEST(Align, EveryPhonemeGetsATimeInOrderInsideTheAudio) {
   for (size_t k = 0; k < text_labials.size(); ++k) EXPECT_NEAR(text_labials[k], espeak_labials[k], 1e-3);
 }
 
+// For the mean face (against generated people) and for a caricature (a generated person at the
+// default intensities, against the shipped population there): at every p, b, m the lips are closed
+// (opening below 5 % of the closed width) at the labial's midpoint in the audio and on a 25 fps
+// frame; the mouth never closes during an open vowel a, e, o: over the vowel's whole span (1 ms
+// steps) the times with the lips apart are one interval holding its midpoint (they may meet a
+// closure only at the vowel's ends, where the shapes blend), and they cover at least half of it.
 TEST(MouthFollowsAudio, LipsClosedAtEveryLabialAndOpenAtEveryOpenVowel) {
-  const landmarks::Shape face = samples::MeanNeutralShape() * 100.0;
   std::vector<landmarks::Shape> population;
   for (int k = 0; k < 40; ++k) population.push_back(samples::MakePerson(k, 7).neutral_in_face);
-  const MouthModel model(face, MouthPopulationOf(population, "generated"));
-  const double width = model.closed().width;
+  const caricature::CaricatureOptions co;
+  const caricature::Caricature car =
+      caricature::MakeCaricature(samples::MakePerson(3, 7).neutral_in_face, caricature::DefaultEigenspace(), co);
+  ASSERT_TRUE(car.adjustment.ok());
+  struct Case {
+    const char* name;
+    landmarks::Shape face;
+    MouthPopulation population;
+  };
+  const std::vector<Case> cases = {
+      {"mean face", samples::MeanNeutralShape() * 100.0, MouthPopulationOf(population, "generated")},
+      {"caricature", car.in_image, PopulationAt(DefaultMouthPopulationTable(), co.shape, co.arrangement)}};
   const Reading r = ReadText(kSentence);
   const Synthesis s = Synthesize(MoraeToKana(r.morae));
   const auto phonemes = AlignToSynthesis(TimeMorae(r.morae), s);
   const SequenceOptions so;
   const auto cues = MouthCues(phonemes, so);
   const double fps = 25;
-  const auto frames = Animate(model, cues, fps, so);
-  int labials = 0, open_vowels = 0;
-  for (const auto& p : phonemes) {
-    const double mid = 0.5 * (p.start_s + p.end_s);
-    const double opening = MeasureOpening(ShapeAt(model, cues, mid, so), face);
-    if (p.kind == PhonemeKind::kConsonant && IsLabial(p.symbol)) {
-      ++labials;
-      EXPECT_LT(opening, 0.05 * width) << p.symbol << " at " << mid << " s";
-      // And a video frame shows it: one frame inside the closure cue has the lips closed.
-      bool seen = false;
-      for (const auto& c : cues) {
-        if (c.value != Viseme::kClosed || c.end_s < p.start_s || c.start_s > p.end_s) continue;
-        for (auto i = static_cast<size_t>(std::ceil(c.start_s * fps)); i < frames.size() && i / fps <= c.end_s; ++i) {
-          seen = seen || MeasureOpening(frames[i], face) < 0.05 * width;
+  for (const Case& c : cases) {
+    const MouthModel model(c.face, c.population);
+    const landmarks::Shape& face = model.Shape(Viseme::kClosed);
+    const double width = model.closed().width;
+    const auto frames = Animate(model, cues, fps, so);
+    int labials = 0, open_vowels = 0;
+    double least_open_share = 1;
+    for (const auto& p : phonemes) {
+      const double mid = 0.5 * (p.start_s + p.end_s);
+      const double opening = MeasureOpening(ShapeAt(model, cues, mid, so), face);
+      if (p.kind == PhonemeKind::kConsonant && IsLabial(p.symbol)) {
+        ++labials;
+        EXPECT_LT(opening, 0.05 * width) << c.name << " " << p.symbol << " at " << mid << " s";
+        // And a video frame shows it: one frame inside the closure cue has the lips closed.
+        bool seen = false;
+        for (const auto& cue : cues) {
+          if (cue.value != Viseme::kClosed || cue.end_s < p.start_s || cue.start_s > p.end_s) continue;
+          for (auto i = static_cast<size_t>(std::ceil(cue.start_s * fps)); i < frames.size() && i / fps <= cue.end_s; ++i) {
+            seen = seen || MeasureOpening(frames[i], face) < 0.05 * width;
+          }
         }
+        EXPECT_TRUE(seen) << c.name << " " << p.symbol << " at " << mid << " s: no frame with the lips closed";
       }
-      EXPECT_TRUE(seen) << p.symbol << " at " << mid << " s: no frame with the lips closed";
+      if (p.kind == PhonemeKind::kVowel && (p.symbol == "a" || p.symbol == "e" || p.symbol == "o")) {
+        ++open_vowels;
+        EXPECT_GT(opening, 0.05 * width) << c.name << " " << p.symbol << " at " << mid << " s";
+        // Open times inside the vowel: one run, holding the midpoint.
+        const int steps = std::max(2, static_cast<int>(std::lround((p.end_s - p.start_s) * 1000)));
+        int runs = 0, open_steps = 0;
+        bool was_open = false;
+        for (int k = 0; k <= steps; ++k) {
+          const double t = p.start_s + (p.end_s - p.start_s) * k / steps;
+          const bool now_open = MeasureOpening(ShapeAt(model, cues, t, so), face) >= 0.05 * width;
+          if (now_open && !was_open) ++runs;
+          open_steps += now_open;
+          was_open = now_open;
+        }
+        EXPECT_EQ(runs, 1) << c.name << " " << p.symbol << " at " << mid << " s: the mouth closes inside the vowel";
+        const double share = static_cast<double>(open_steps) / (steps + 1);
+        EXPECT_GE(share, 0.5) << c.name << " " << p.symbol << " at " << mid << " s";
+        least_open_share = std::min(least_open_share, share);
+      }
     }
-    if (p.kind == PhonemeKind::kVowel && (p.symbol == "a" || p.symbol == "e" || p.symbol == "o")) {
-      ++open_vowels;
-      EXPECT_GT(opening, 0.05 * width) << p.symbol << " at " << mid << " s";
-    }
+    EXPECT_EQ(labials, 10);  // パ べ ま み ま め も ま っぽ む, counted by hand
+    EXPECT_GT(open_vowels, 15);
+    std::printf("%s: %d labials closed, %d open vowels never closing (open over >= %.0f %% of each)\n", c.name,
+                labials, open_vowels, 100 * least_open_share);
   }
-  EXPECT_EQ(labials, 10);  // パ べ ま み ま め も ま っぽ む, counted by hand
-  EXPECT_GT(open_vowels, 15);
 }
 
 }  // namespace

@@ -246,6 +246,14 @@ void Canvas::Text(const std::string& text, cv::Point2d at, double size_px, Colou
   cairo_restore(cr_);
 }
 
+double Canvas::TextWidth(const std::string& text, double size_px) {
+  if (text.empty()) return 0;
+  SelectFont(cr_, size_px);
+  cairo_text_extents_t e;
+  cairo_text_extents(cr_, text.c_str(), &e);
+  return e.x_advance;
+}
+
 void Canvas::Image(const cv::Mat& image, const cv::Rect2d& where) {
   const SurfacePtr s = SurfaceFromImage(image);
   cairo_save(cr_);

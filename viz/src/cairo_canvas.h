@@ -109,6 +109,8 @@ class Canvas {
   // to top), anchored at its centre. `size_px` is the cap height.
   void Text(const std::string& text, cv::Point2d at, double size_px, Colour c, HAlign h, VAlign v,
             bool vertical = false);
+  // The width `text` takes at cap height `size_px` (its advance), page units.
+  double TextWidth(const std::string& text, double size_px);
   // An 8-bit BGR (or grey) image drawn into `where` (scaled, bilinear).
   void Image(const cv::Mat& image, const cv::Rect2d& where);
   // Clip later drawing to r (nullopt: no clipping).

@@ -434,9 +434,16 @@ SheetLayout LayoutSheet(const std::vector<cv::Mat>& frames, const std::vector<st
 void DrawSheet(internal::Page& page, const SheetLayout& l, const std::vector<cv::Mat>& frames,
                const std::vector<std::string>& labels, const ContactSheetOptions& o) {
   internal::Canvas c(page.cr());
+  // A text wider than its room (a label than its cell, the title than the sheet) is drawn smaller
+  // so that it fits, rather than running into the next cell or off the page.
+  auto fitted = [&c](const std::string& text, double size, double room) {
+    const double w = c.TextWidth(text, size);
+    return w > room && w > 0 ? size * room / w : size;
+  };
   c.FillRect({0, 0, static_cast<double>(l.width), static_cast<double>(l.height)}, o.background);
   if (!o.title.empty()) {
-    c.Text(o.title, {l.width / 2.0, o.gap_px + 0.6 * o.label_px}, 1.3 * o.label_px, {0, 0, 0},
+    c.Text(o.title, {l.width / 2.0, o.gap_px + 0.6 * o.label_px},
+           fitted(o.title, 1.3 * o.label_px, l.width - 2.0 * o.gap_px), {0, 0, 0},
            internal::HAlign::kCentre, internal::VAlign::kTop);
   }
   for (size_t i = 0; i < frames.size(); ++i) {
@@ -451,7 +458,8 @@ void DrawSheet(internal::Page& page, const SheetLayout& l, const std::vector<cv:
           bottom = std::max(bottom, other.y + other.height);
         }
       }
-      c.Text(labels[i], {r.x + r.width / 2, bottom + 0.5 * o.label_px}, o.label_px, {0, 0, 0},
+      c.Text(labels[i], {r.x + r.width / 2, bottom + 0.5 * o.label_px},
+             fitted(labels[i], o.label_px, r.width + o.gap_px - 2), {0, 0, 0},
              internal::HAlign::kCentre, internal::VAlign::kTop);
     }
   }

@@ -26,6 +26,7 @@
 #include <array>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -73,6 +74,33 @@ ClosedMouth FitClosedMouth(const landmarks::Shape& face);
 // y axis) of `shape`, minus that of `closed`; face units.
 double MeasureOpening(const landmarks::Shape& shape, const landmarks::Shape& closed);
 double MeasureWidth(const landmarks::Shape& shape);  // |p53 - p47|
+
+// Is the face's mouth open? The six shapes are built from the face's mouth taken as closed and
+// relaxed (5.1 (3)); an open one (a photograph of an open smile) would be spoken "from the open
+// mouth as if closed": every vowel opens further, and the closed shape stays open.
+//   * With the inner lips (an iBUG 68-point .pts: inner 61-63 upper, 65-67 lower), the measure is
+//     the gap between the inner lips at the centre (62 to 66, along the mouth's y axis) over the
+//     lips' thickness there (outer 51 to 57 minus that gap): open above kOpenMouthGapRatio = 0.5,
+//     i.e. the lips part by more than half their own thickness (on the 811 LFPW faces: 222 such;
+//     a relaxed closed or barely parted mouth stays below).
+//   * The expcap scheme itself has the outer contour only, where opening and thickness cannot be
+//     told apart; there the measure is the outer height at the centre (50 to 56) over the width,
+//     open above kOpenMouthOuterAspect = 0.6 (on LFPW: 21 of the 222 open mouths found, 2 of the
+//     490 whose lips part by at most a quarter of their thickness flagged; an open smile widens
+//     as it opens, so most open mouths are not found: speech/RealShapes.OpenMouthsOfLfpw...).
+inline constexpr double kOpenMouthGapRatio = 0.5;
+inline constexpr double kOpenMouthOuterAspect = 0.6;
+struct OpenMouthCheck {
+  bool open = false;
+  double value = 0;      // the measure (gap / thickness, or outer height / width)
+  double threshold = 0;  // what `value` is compared with
+  bool inner_lips = false;  // measured on the inner lips (else the outer contour only)
+};
+// From the 68 iBUG points (image pixels); throws Error for another count or a degenerate mouth.
+OpenMouthCheck CheckOpenMouth68(const std::vector<Eigen::Vector2d>& ibug68,
+                                double threshold = kOpenMouthGapRatio);
+// From the scheme's outer contour only.
+OpenMouthCheck CheckOpenMouthOuter(const landmarks::Shape& face, double threshold = kOpenMouthOuterAspect);
 
 // Population statistics of mouth width and lip thickness (5.1 (1)), as ratios to the
 // inter-ocular distance so that faces of any size compare.

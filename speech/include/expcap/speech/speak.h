@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "expcap/base/progress.h"
@@ -71,5 +72,10 @@ void WriteSpeechVideo(const Utterance& u, const std::filesystem::path& path,
 // PNG, with the measured opening and width of each under it.
 void WriteMouthSheet(const MouthModel& model, const std::filesystem::path& path,
                      const std::string& title, const SpeechRenderOptions& render = {});
+// Several faces, one row each (the face as given, then its six shapes); `names` label the rows'
+// first cells (with F for width, opening, thickness). `cell_px`: each cell's width, pixels.
+void WriteMouthSheets(const std::vector<std::pair<const MouthModel*, std::string>>& models,
+                      const std::filesystem::path& path, const std::string& title, int cell_px = 200,
+                      const SpeechRenderOptions& render = {});
 
 }  // namespace expcap::speech
