@@ -2,14 +2,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <memory>
 #include <mutex>
-#include <sstream>
 
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/data_path.h"
 #include "expcap/base/error.h"
+#include "expcap/base/text_file.h"
 #include "expcap/speech/population.h"
 
 namespace expcap::speech {
@@ -254,14 +253,7 @@ void SaveMouthPopulationTable(const MouthPopulationTable& t, const std::filesyst
 }
 
 MouthPopulationTable MouthPopulationTableFromText(const std::string& text, const std::string& where) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    std::string what = e.what();
-    std::replace_if(what.begin(), what.end(), [](char c) { return c == '\n' || c == '\r'; }, ' ');
-    throw Error(where + ": not valid JSON (" + what + ")");
-  }
+  const nlohmann::json j = ParseJsonText(text, where);
   try {
     return MouthPopulationTableFromJson(j, where);
   } catch (const nlohmann::json::exception& e) {
@@ -270,11 +262,8 @@ MouthPopulationTable MouthPopulationTableFromText(const std::string& text, const
 }
 
 MouthPopulationTable LoadMouthPopulationTable(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  Require(static_cast<bool>(in), path.string() + ": cannot open mouth population file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return MouthPopulationTableFromText(ss.str(), path.string());
+  return MouthPopulationTableFromText(ReadFileText(path, "a mouth population file", "expcap eigenspace mouth-population"),
+                                      path.string());
 }
 
 const MouthPopulationTable& DefaultMouthPopulationTable() {

@@ -321,5 +321,35 @@ TEST(ContactSheet, FramesInAGridWithLabels) {
   EXPECT_THROW(RenderContactSheet({}, {}, o), Error);
 }
 
+TEST(ContactSheet, LongLabelsAndTitleAreDrawnSmallerToFitTheirRoom) {
+  // A label far wider than its cell, next to a cell without one, and a title far wider than the
+  // sheet: the label stays within its cell and half the gap either side, the title on the page.
+  std::vector<cv::Mat> frames(3, cv::Mat(100, 100, CV_8UC3, cv::Scalar(255, 255, 255)));
+  const std::vector<std::string> labels = {"", "a label much, much longer than the cell it belongs to", ""};
+  ContactSheetOptions o;
+  o.columns = 3;
+  o.cell_width_px = 100;
+  o.gap_px = 10;
+  o.title = "a title that is much too long for a sheet of three small cells, so it must shrink to fit";
+  const cv::Mat sheet = RenderContactSheet(frames, labels, o);
+  const int label_top = static_cast<int>(10 + 2.6 * o.label_px) + 100 + 1;
+  const cv::Mat band = DarkMask(sheet(cv::Rect(0, label_top, sheet.cols, sheet.rows - label_top)));
+  std::vector<cv::Point> dark;
+  cv::findNonZero(band, dark);
+  ASSERT_FALSE(dark.empty());
+  for (const auto& p : dark) {
+    EXPECT_GE(p.x, 10 + 110 - 5) << "label runs into the cell on its left";
+    EXPECT_LE(p.x, 10 + 110 + 100 + 5) << "label runs into the cell on its right";
+  }
+  const cv::Mat title = DarkMask(sheet(cv::Rect(0, 0, sheet.cols, 10 + static_cast<int>(2.6 * o.label_px))));
+  std::vector<cv::Point> t;
+  cv::findNonZero(title, t);
+  ASSERT_FALSE(t.empty());
+  for (const auto& p : t) {
+    EXPECT_GE(p.x, 8) << "title cut at the left";
+    EXPECT_LE(p.x, sheet.cols - 9) << "title cut at the right";
+  }
+}
+
 }  // namespace
 }  // namespace expcap::viz
