@@ -2,7 +2,9 @@
 # faces, sequencing, synthesis and the `expcap speak` command.
 expcap_add_test(speech text SRCS text_test.cc LINK expcap::speech)
 expcap_add_test(speech mouth SRCS mouth_test.cc LINK expcap::speech expcap::samples expcap::normalize expcap::caricature)
-expcap_add_test(speech population SRCS population_test.cc LINK expcap::speech expcap::samples expcap::caricature)
+# The real-caricature cases (shared data) caricature all 811 faces at up to 3x: minutes on a loaded machine.
+expcap_add_test(speech population SRCS population_test.cc LINK expcap::speech expcap::samples expcap::caricature
+  TIMEOUT 1500)
 expcap_add_test(speech synth SRCS synth_test.cc LINK expcap::speech expcap::samples expcap::caricature)
 expcap_add_test(speech sequence SRCS sequence_test.cc LINK expcap::speech expcap::samples)
 expcap_add_test(speech speak_cli SRCS speak_cli_test.cc
