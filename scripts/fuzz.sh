@@ -38,7 +38,7 @@ while [ $# -gt 0 ]; do
 done
 JOBS=${JOBS:-$(nproc)}
 TARGETS=(track_csv shapes_json pts motion_json expression_json library_json library_csv video
-         batch_manifest landmarks_csv shape_model_json eigenspace_json)
+         batch_manifest landmarks_csv shape_model_json eigenspace_json mouth_population_json)
 if [ -n "$ONLY" ]; then IFS=, read -r -a TARGETS <<< "$ONLY"; fi
 
 # --- build -------------------------------------------------------------------------------------
