@@ -25,5 +25,5 @@ provenance="$count iBUG 68-point annotations of the LFPW training faces (300-W, 
 # 6 significant digits: the statistics are means over ~800 faces (their standard error ~3e-3).
 "$bin" -q eigenspace mouth-population "$faces" --space "$root/models/caricature_eigenspace.json" \
   --shape-grid 1,1.5,2,2.5,3 --arrangement-grid 1,1.5,2,2.5,3 --digits 6 \
-  -o "$root/models/mouth_population.json" --provenance "$count LFPW training faces (iBUG 68-point annotations, 300-W), mapped to the expcap59 points; statistics only"
+  -o "$root/models/mouth_population.json" --provenance "$count LFPW training faces (iBUG 68-point annotations of 300-W mapped to the expcap59 points)"
 ls -l "$root/models/shape_model_59.json" "$root/models/caricature_eigenspace.json" "$root/models/mouth_population.json"

@@ -113,9 +113,9 @@ MouthPopulation PopulationAt(const MouthPopulationTable& table, double shape, do
   p.count = std::min({table.At(i, j).count, table.At(i, j1).count, table.At(i1, j).count, table.At(i1, j1).count});
   const double s = std::clamp(shape, table.shape.front(), table.shape.back());
   const double a = std::clamp(arrangement, table.arrangement.front(), table.arrangement.back());
-  p.provenance = table.provenance + " as caricatures at shape " + Num(s) + ", arrangement " + Num(a) +
-                 (s != shape || a != arrangement ? " (nearest to the grid)" : "") +
-                 (u > 0 || v > 0 ? " (interpolated)" : "");
+  const bool between = (u > 0 && u < 1) || (v > 0 && v < 1);
+  p.provenance = table.provenance + ", as caricatures at shape " + Num(s) + ", arrangement " + Num(a) +
+                 (s != shape || a != arrangement ? " (the grid's nearest)" : "") + (between ? " (interpolated)" : "");
   return p;
 }
 

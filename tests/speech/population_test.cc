@@ -79,6 +79,9 @@ TEST(MouthPopulationTable, OutsideTheGridTheNearestEdgeIsUsed) {
   EXPECT_DOUBLE_EQ(beyond.width_mean, edge.width_mean);
   EXPECT_DOUBLE_EQ(beyond.thickness_std, edge.thickness_std);
   EXPECT_NE(beyond.provenance.find("nearest"), std::string::npos);
+  EXPECT_EQ(PopulationAt(t, 1.5, 2).provenance, "made up, as caricatures at shape 1.5, arrangement 2");
+  EXPECT_EQ(PopulationAt(t, 3, 3).provenance, "made up, as caricatures at shape 3, arrangement 3");
+  EXPECT_EQ(PopulationAt(t, 1.7, 2).provenance, "made up, as caricatures at shape 1.7, arrangement 2 (interpolated)");
   EXPECT_THROW(PopulationAt(t, std::nan(""), 1), Error);
   // A grid of one intensity on an axis: constant along it.
   MouthPopulationTable line = t;

@@ -251,7 +251,7 @@ TEST(SpeakCli, ThePopulationIsThatOfTheCaricaturesIntensity) {
   const auto with_table = RunCommand(bin + "--space " + Q(dir / "space.json") + " --mouth-population " +
                                      Q(dir / "pop.json") + " --shape 2 --arrangement 1.5");
   ASSERT_EQ(with_table.exit_code, 0) << with_table.err;
-  EXPECT_NE(line(with_table.out).find("thirty people as caricatures at shape 2, arrangement 1.5 (interpolated)"),
+  EXPECT_NE(line(with_table.out).find("thirty people, as caricatures at shape 2, arrangement 1.5 (interpolated)"),
             std::string::npos) << with_table.out;
   EXPECT_NE(line(with_table.out).find(expected(PopulationAt(own, 2, 1.5))), std::string::npos) << with_table.out;
   EXPECT_EQ(with_table.err.find("warning"), std::string::npos) << with_table.err;
