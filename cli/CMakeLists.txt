@@ -23,7 +23,6 @@ add_executable(expcap
   caricature_cli.cc
   animate_command.cc
   caricature_video_command.cc
-  caricature_flags.cc
 )
 target_link_libraries(expcap PRIVATE expcap::base expcap::landmarks expcap::capture expcap::samples
   CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -17,13 +17,12 @@
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "caricature_flags.h"
+#include "caricature_cli.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/error.h"
 #include "expcap/caricature/caricature.h"
 #include "expcap/caricature/eigenspace.h"
-#include "expcap/caricature/hair.h"
 #include "expcap/landmarks/image_landmarks.h"
 #include "expcap/normalize/canonical.h"
 #include "expcap/viz/face_drawing.h"
@@ -39,7 +38,7 @@ namespace car = expcap::caricature;
 
 struct CaricatureArgs {
   std::vector<std::string> inputs;
-  CaricatureFlags caricature;  // --space, --shape, --arrangement, --part, --rule, ... (shared with speak)
+  CaricatureFlags caricature;  // --space, --shape, --arrangement, --part, --rule, ... (caricature_cli.h)
   std::string output;
   std::string csv;
   std::string format = "svg";
@@ -66,10 +65,7 @@ viz::FaceDrawingExtras DrawingExtras(const car::Caricature& c, const lm::Shape& 
                                      const std::optional<cv::Mat>& hair_image,
                                      const std::optional<cv::Mat>& side) {
   viz::FaceDrawingExtras extras;
-  if (hair_image) {
-    const car::HairLayer hair = car::ExtractHair(*hair_image, face_in_image);
-    extras.hair = car::WarpHair(hair, face_in_image, c.in_image);
-  }
+  if (hair_image) extras.hair = HairOnCaricature(*hair_image, face_in_image, c.in_image);
   if (side) extras.side_image_bgr = *side;
   return extras;
 }
@@ -126,7 +122,8 @@ std::string UniqueName(const std::string& label, std::set<std::string>* used) {
 }
 
 void RunCaricature(CaricatureArgs args, const GlobalFlags& flags) {
-  args.options = ResolveCaricatureOptions(args.caricature);
+  const CaricatureMaker maker(args.caricature);
+  args.options = maker.options();
   Require(args.size_px >= 64 && args.size_px <= 8192, "--size must be in 64..8192 pixels");
   const std::string format = Lower(args.format);
   Require(format == "svg" || format == "png" || format == "pdf", "--format " + args.format + ": expected svg, png or pdf");
@@ -148,8 +145,7 @@ void RunCaricature(CaricatureArgs args, const GlobalFlags& flags) {
   std::optional<cv::Mat> hair_image;
   if (!args.hair.empty()) hair_image = ReadImage(args.hair, "--hair");
 
-  car::Eigenspace loaded;
-  const car::Eigenspace& space = ResolveEigenspace(args.caricature, &loaded);
+  const car::Eigenspace& space = maker.space();
 
   FaceInputOptions in_options;
   if (args.frame >= 0) in_options.frame = args.frame;

@@ -1,7 +1,7 @@
 // expcap speak FACE [--space SPACE.json] [--shape K] [--arrangement K] [--part NAME=K] ...
 // --text TEXT | --text-file F [--rate R] [--no-audio] -o OUT.mp4 [--csv POINTS.csv]
 // [--cues CUES.json|CUES.tsv] [--sheet OUT.png]: the face is made a caricature (paper 3; the
-// caricature command's flags and defaults, caricature_flags.h; --shape 1 --arrangement 1 speaks
+// caricature command's flags and defaults, caricature_cli.h; --shape 1 --arrangement 1 speaks
 // with the face as given, adjusted only if it breaks the drawing constraints), which then says
 // Japanese text (paper 5): basic mouth shapes of its own mouth (5.1), each held to the drawing
 // constraints (caricature/constraints.h), sequenced from the text and timed by the synthesised
@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "caricature_flags.h"
+#include "caricature_cli.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/error.h"
@@ -102,13 +102,12 @@ void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
   mo.thickness_weights = Weights(args.thickness_weights, mo.thickness_weights, "--thickness-weights");
   so.Check();
   mo.Check();
-  const caricature::CaricatureOptions co = ResolveCaricatureOptions(args.caricature);
-  caricature::Eigenspace loaded;
-  const caricature::Eigenspace& space = ResolveEigenspace(args.caricature, &loaded);
+  const CaricatureMaker maker(args.caricature);
+  const caricature::CaricatureOptions& co = maker.options();
   const std::string text = args.text_file.empty() ? args.text : ReadTextFile(args.text_file);
 
   const FaceInput input = ReadOneFace(args.face, args.frame >= 0 ? std::optional<int64_t>(args.frame) : std::nullopt);
-  const caricature::Caricature c = caricature::MakeCaricature(input.shape_in_image, space, co);
+  const caricature::Caricature c = maker.Make(input.shape_in_image).caricature;
   if (!c.adjustment.ok() && !flags.quiet) {
     std::fprintf(stderr, "expcap: warning: %s: the caricature breaks %zu drawing constraints after the adjustment\n",
                  input.name.c_str(), c.adjustment.after.size());

@@ -27,9 +27,9 @@ TEST(RealShapes, FourExpressionsOnCaricaturesAtOneToThreeTimesAreAdjustedToSound
   }
   std::sort(files.begin(), files.end());
   ASSERT_EQ(files.size(), 811u);
-  // EXPCAP_FULL=1: every face (tens of minutes: badly broken frames take Adjust hundreds of ms);
-  // by default every 27th (30 faces), so that the test stays within a few minutes.
-  const size_t step = std::getenv("EXPCAP_FULL") != nullptr ? 1 : 27;
+  // EXPCAP_FULL=1: every face (2.5 min of CPU); by default every 9th (91 faces, about 17 s of
+  // CPU since Adjust factors sparsely; every 27th took 3 min before).
+  const size_t step = std::getenv("EXPCAP_FULL") != nullptr ? 1 : 9;
   std::vector<landmarks::Shape> faces;
   for (const auto& f : files) faces.push_back(landmarks::ReadPts(f));
   // The eigenspace of the same 811 faces (what the shipped model is built from).
