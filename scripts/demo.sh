@@ -125,8 +125,7 @@ step 8 "eigenspace of 40 generated faces, caricatures of the demo's people -> $C
 # --- Step 9: the averages on caricatures of two generated people (paper 6.2 step 3, 6.3) ---------
 # Each person's caricature (the shipped eigenspace) moves with the four average expressions, each
 # part's motion scaled to its exaggeration; a contact sheet of frames 1, 8, 14, 21 (the paper's
-# figures) beside each video. (No --hair here: on the generated clips' dark backgrounds the hair
-# extraction takes a ring of background around the whole head.)
+# figures) beside each video, the hair taken from the person's neutral clip.
 ANIM="$OUT/animate"
 mkdir -p "$ANIM"
 step 9 "animate the average expressions on two people's caricatures -> $ANIM"
@@ -135,6 +134,7 @@ for person in p00 p01; do
   for expression in happiness anger fear surprise; do
     "$BIN" -q animate "$ANIM/people/${person}_neutral.truth.csv" --shape 3 --arrangement 2.5 \
       --db "$DB" --expression "$expression" --extrapolate 0.3 --size 384 \
+      --hair "$ANIM/people/${person}_neutral.mp4" \
       -o "$ANIM/${person}_$expression.mp4" --sheet "$ANIM/${person}_$expression.sheet.png" | sed 's/^/   /'
   done
 done
