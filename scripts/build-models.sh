@@ -4,8 +4,8 @@
 #   models/shape_model_59.json         the tracker's 59-point shape model (PDM)
 #   models/caricature_eigenspace.json  the caricature's default eigenspaces (part shapes + arrangement)
 #   models/mouth_population.json       speech's mouth population: the same faces as caricatures of
-#                                      that eigenspace at shape x arrangement 1, 1.5, 2, 2.5, 3 (slow:
-#                                      ~15 min on 2 cores, the merge adjustment at 3x)
+#                                      that eigenspace at shape x arrangement 1, 1.5, 2, 2.5, 3
+#                                      (25 x 811 caricatures: ~1 CPU minute)
 # Usage: scripts/build-models.sh [BUILD_DIR]   (EXPCAP_SHARED_DATA overrides ../shared/data)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)

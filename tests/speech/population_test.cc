@@ -208,6 +208,32 @@ std::vector<Shape> LfpwShapes() {
   return faces;
 }
 
+// Every entry of the shipped table is what scripts/build-models.sh's command computes now from the
+// 811 faces and the shipped eigenspace (25 x 811 caricatures, about a CPU minute): to the file's
+// 6 significant digits (1e-5 relative). A change to the caricature (e.g. the adjustment's solver)
+// that moves a statistic beyond that makes the table stale: rebuild it.
+TEST(RealShapes, EveryShippedMouthPopulationEntryMatchesARecomputation) {
+  EXPCAP_REQUIRE_SHARED_DATA("shapes/lfpw_train_68pt");
+  const MouthPopulationTable& shipped = DefaultMouthPopulationTable();
+  const auto t0 = std::chrono::steady_clock::now();
+  const MouthPopulationTable again = BuildMouthPopulationTable(
+      LfpwShapes(), caricature::DefaultEigenspace(), shipped.shape, shipped.arrangement, {}, "recomputed");
+  ASSERT_EQ(again.entries.size(), shipped.entries.size());
+  EXPECT_EQ(again.training_size, shipped.training_size);
+  for (size_t k = 0; k < shipped.entries.size(); ++k) {
+    const MouthPopulation &a = again.entries[k], &b = shipped.entries[k];
+    const std::string at = "shape " + std::to_string(shipped.shape[k / shipped.arrangement.size()]) + " arrangement " +
+                           std::to_string(shipped.arrangement[k % shipped.arrangement.size()]);
+    EXPECT_EQ(a.count, b.count) << at;
+    EXPECT_NEAR(a.width_mean, b.width_mean, 1e-5 * a.width_mean) << at;
+    EXPECT_NEAR(a.width_std, b.width_std, 1e-5 * a.width_std) << at;
+    EXPECT_NEAR(a.thickness_mean, b.thickness_mean, 1e-5 * a.thickness_mean) << at;
+    EXPECT_NEAR(a.thickness_std, b.thickness_std, 1e-5 * a.thickness_std) << at;
+  }
+  std::printf("25 x 811 caricatures recomputed in %.1f s\n",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+}
+
 // Over all 811 LFPW training faces as caricatures (shipped eigenspace) at one intensity: the
 // shipped table's entry there is what a recomputation gives (to its 6 digits: 1e-5 relative), and spoken with the
 // population `expcap speak` uses (the shipped table at that intensity), no basic shape of any
