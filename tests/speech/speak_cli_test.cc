@@ -257,6 +257,33 @@ TEST(SpeakCli, ThePopulationIsThatOfTheCaricaturesIntensity) {
   EXPECT_EQ(with_table.err.find("warning"), std::string::npos) << with_table.err;
 }
 
+TEST(SpeakCli, MouthPopulationCommandRefusesBadInputInOneLine) {
+  if (ExpcapBinary().empty()) GTEST_SKIP() << "expcap binary unknown";
+  TempDir dir;
+  const auto face = WriteFace(dir);
+  const auto other = WritePerson(dir);
+  const std::string bin = Q(ExpcapBinary()) + " -q eigenspace mouth-population ";
+  const std::string faces = Q(face) + " " + Q(other);
+  const auto out = dir / "pop.json";
+  const std::vector<std::string> bad = {
+      bin + faces + " -o " + Q(out) + " --shape-grid 2,1",         // not ascending
+      bin + faces + " -o " + Q(out) + " --arrangement-grid 1,11",  // beyond 10
+      bin + faces + " -o " + Q(out) + " --digits 2",
+      bin + Q(face) + " -o " + Q(out),                             // one face
+      bin + faces + " -o " + Q(dir / "pop.txt"),                   // not .json
+      bin + faces + " -o " + Q(face),                              // overwrite an input
+      bin + faces + " -o " + Q(out) + " --space " + Q(dir / "none.json"),
+  };
+  for (const auto& cmd : bad) {
+    const auto r = RunCommand(cmd);
+    EXPECT_NE(r.exit_code, 0) << cmd;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << cmd << "\n" << r.err;
+    EXPECT_EQ(r.err.rfind("expcap: error: ", 0), 0u) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(out)) << cmd;
+  }
+  EXPECT_NO_THROW(landmarks::ReadPts(face));  // not overwritten: still a points file
+}
+
 TEST(SpeakCli, BadInputIsOneLineErrorAndWritesNothing) {
   if (ExpcapBinary().empty()) GTEST_SKIP() << "expcap binary unknown";
   TempDir dir;
