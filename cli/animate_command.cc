@@ -36,6 +36,7 @@ struct AnimateArgs {
   std::vector<int> sheet_frames = {1, 8, 14, 21};
   CaricatureFlags caricature;
   double extrapolate = 0.0, fps = 0.0, gain = 1.0, head_motion = 0.0;
+  bool no_head_scale = false;
   int frames = 0, size = 512;
   int64_t frame = -1;  // --frame: the frame of a track FACE; -1: its first successful one
 };
@@ -91,6 +92,7 @@ void RunAnimate(const AnimateArgs& a, const GlobalFlags& flags) {
   ao.num_frames = a.frames;
   ao.fps = a.fps;
   ao.head_motion = a.head_motion;
+  ao.head_scale = !a.no_head_scale;
   ao.Check();
   // Every output checked before anything is read or written.
   const std::vector<std::pair<std::string, std::string>> inputs = {
@@ -189,8 +191,10 @@ void RegisterAnimate(CLI::App& app, const GlobalFlags& flags) {
                   "Motion scaling: part-size (each part's motion times its exaggeration) or uniform")
       ->capture_default_str();
   cmd->add_option("--head-motion", args->head_motion,
-                  "With --motion: gain on the recorded head translation and roll (0: still)")
+                  "With --motion: gain on the recorded head translation, roll and scale (0: still)")
       ->capture_default_str();
+  cmd->add_flag("--no-head-scale", args->no_head_scale,
+                "Carry the head's translation and roll only, not its scale (distance to the camera)");
   cmd->add_option("--hair", args->hair,
                   "The photograph FACE's points are on (or a video: its first frame): hair from it");
   cmd->add_option("--fps", args->fps, "Frame rate (0: the expression's)")->capture_default_str();

@@ -38,6 +38,7 @@ struct CaricatureVideoArgs {
   CaricatureFlags caricature;
   double gain = 1.0;
   double head_motion = 1.0;
+  bool no_head_scale = false;
 };
 
 // Tracks the whole video with the block tracker's defaults (as `expcap track` does), the dlib
@@ -116,6 +117,7 @@ void RunCaricatureVideo(const CaricatureVideoArgs& a, const GlobalFlags& flags) 
   animation::AnimateOptions ao;
   ao.scaling.gain = a.gain;
   ao.head_motion = a.head_motion;
+  ao.head_scale = !a.no_head_scale;
   ao.Check();
   {
     normalize::NeutralOptions check;
@@ -207,8 +209,10 @@ void RegisterCaricatureVideo(CLI::App& app, const GlobalFlags& flags) {
   cmd->add_option("--gain", args->gain, "Gain on the expression motion (1: as recorded)")
       ->capture_default_str();
   cmd->add_option("--head-motion", args->head_motion,
-                  "Gain on the recorded head translation and roll (0: still head)")
+                  "Gain on the recorded head translation, roll and scale (0: still head)")
       ->capture_default_str();
+  cmd->add_flag("--no-head-scale", args->no_head_scale,
+                "Carry the head's translation and roll only, not its scale (distance to the camera)");
   cmd->callback([args, &flags] { RunCaricatureVideo(*args, flags); });
 }
 

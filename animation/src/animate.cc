@@ -6,6 +6,7 @@
 #include <numbers>
 #include <string>
 
+#include <Eigen/LU>
 
 #include "expcap/averaging/average.h"
 #include "expcap/averaging/retarget.h"
@@ -95,9 +96,12 @@ averaging::Expression ExpressionFromMotion(const normalize::Motion& motion, std:
 namespace {
 
 // In-plane head pose of one frame relative to the neutral, in the source's canonical frame: a
-// rotation by `roll` (radians) about the canonical origin, then a translation.
+// scaling by exp(log_scale) and a rotation by `roll` (radians) about the canonical origin, then a
+// translation. The scale is kept as its logarithm so that interpolation and the gain act on it
+// as on the roll (gain g: the scale to the power g).
 struct Pose {
   double roll = 0.0;
+  double log_scale = 0.0;
   Eigen::Vector2d translation = Eigen::Vector2d::Zero();
 };
 
@@ -118,7 +122,9 @@ std::vector<Pose> SourcePoses(const HeadMotion& head) {
     double roll = std::atan2(h(1, 0), h(0, 0));
     roll += 2 * std::numbers::pi * std::round((previous_roll - roll) / (2 * std::numbers::pi));
     previous_roll = roll;
-    known[k] = Pose{roll, h.col(2)};
+    const double det = h.leftCols<2>().determinant();
+    Require(std::isfinite(det) && det > 0, "head motion: a frame's transform is not a similarity");
+    known[k] = Pose{roll, 0.5 * std::log(det), h.col(2)};
   }
   std::vector<Pose> out(n);
   int last = -1;
@@ -139,7 +145,7 @@ std::vector<Pose> SourcePoses(const HeadMotion& head) {
       const double w = static_cast<double>(k - last) / (next - last);
       const Pose& a = *known[static_cast<size_t>(last)];
       const Pose& b = *known[static_cast<size_t>(next)];
-      out[static_cast<size_t>(k)] = {(1 - w) * a.roll + w * b.roll,
+      out[static_cast<size_t>(k)] = {(1 - w) * a.roll + w * b.roll, (1 - w) * a.log_scale + w * b.log_scale,
                                      (1 - w) * a.translation + w * b.translation};
     }
   }
@@ -153,15 +159,17 @@ Pose PoseAt(const std::vector<Pose>& poses, double u) {
   const double w = std::clamp(u - i, 0.0, 1.0);
   const Pose& a = poses[static_cast<size_t>(i)];
   const Pose& b = poses[static_cast<size_t>(i + 1)];
-  return {(1 - w) * a.roll + w * b.roll, (1 - w) * a.translation + w * b.translation};
+  return {(1 - w) * a.roll + w * b.roll, (1 - w) * a.log_scale + w * b.log_scale,
+          (1 - w) * a.translation + w * b.translation};
 }
 
-// The pose times `gain` as a map of canonical coordinates.
-Affine2d PoseTransform(const Pose& pose, double gain) {
+// The pose times `gain` as a map of canonical coordinates (the scale left at 1 unless `scale`).
+Affine2d PoseTransform(const Pose& pose, double gain, bool scale) {
   const double a = gain * pose.roll;
+  const double s = scale ? std::exp(gain * pose.log_scale) : 1.0;
   Affine2d t;
-  t << std::cos(a), -std::sin(a), gain * pose.translation.x(), std::sin(a), std::cos(a),
-      gain * pose.translation.y();
+  t << s * std::cos(a), -s * std::sin(a), gain * pose.translation.x(), s * std::sin(a),
+      s * std::cos(a), gain * pose.translation.y();
   return t;
 }
 
@@ -233,7 +241,7 @@ Animation Animate(const averaging::Expression& expression, const Shape& referenc
     if (!poses.empty()) {
       double u = total > 1 ? static_cast<double>(j) * (own - 1) / (total - 1) : 0.0;
       if (options.extrapolation > 0) u = std::min(u, static_cast<double>(expression.apex_index));
-      pose = PoseTransform(PoseAt(poses, u), options.head_motion);
+      pose = PoseTransform(PoseAt(poses, u), options.head_motion, options.head_scale);
       f.head_in_image = landmarks::Compose(
           out.image_from_canonical, landmarks::Compose(pose, caricature_canonical_from_image));
     }

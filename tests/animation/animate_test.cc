@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 
+#include <Eigen/LU>
 #include <gtest/gtest.h>
 
 #include "expcap/averaging/retarget.h"
@@ -191,6 +192,37 @@ TEST(Animate, OwnHeadMotionReproducesTheTrack) {
       }
     }
   }
+}
+
+TEST(Animate, OwnHeadMotionWithScaleReproducesTheTrack) {
+  // A head that also comes closer and goes away (scale +-8 %): with head_motion 1 the animation
+  // is the recording; with head_scale off, every frame keeps the neutral's size.
+  samples::HeadMotion head;
+  head.translation_px = 20;
+  head.rotation_deg = 8;
+  head.scale = 0.08;
+  const Recording r = Record(samples::Expression::kSurprise, head);
+  const Shape neutral = r.truth.frames[0].shape;
+  const double iod = neutral.InterOcularDistance();
+  const HeadMotion from_motion = HeadMotionFromMotion(r.motion);
+  const HeadMotion from_track = HeadMotionFromTrack(r.truth, r.motion.neutral_index);
+  double largest_scale_change = 0;
+  for (const HeadMotion* h : {&from_motion, &from_track}) {
+    AnimateOptions o;
+    o.head_motion = 1;
+    const Animation a = Animate(r.own, neutral, neutral, o, h);
+    o.head_scale = false;
+    const Animation b = Animate(r.own, neutral, neutral, o, h);
+    ASSERT_EQ(a.frames.size(), r.truth.frames.size());
+    for (size_t k = 0; k < a.frames.size(); ++k) {
+      EXPECT_LT(MaxDistance(a.frames[k].in_image, r.truth.frames[k].shape) / iod, 1e-6) << k;
+      const double s = std::sqrt(std::abs(a.frames[k].head_in_image.leftCols<2>().determinant()));
+      const double s0 = std::sqrt(std::abs(a.frames[0].head_in_image.leftCols<2>().determinant()));
+      largest_scale_change = std::max(largest_scale_change, std::abs(s / s0 - 1));
+      EXPECT_NEAR(std::sqrt(std::abs(b.frames[k].head_in_image.leftCols<2>().determinant())), s0, 1e-9 * s0) << k;
+    }
+  }
+  EXPECT_GT(largest_scale_change, 0.04);  // the recording's scale did change, and was carried
 }
 
 double EyeLineAngle(const Shape& s) {

@@ -2,7 +2,7 @@
 // library, or a person's own motion) played on a caricature, in the caricature's canonical
 // frame, with each part's motion scaled to that part's exaggeration (motion_scaling.h), linear
 // extrapolation past the apex (6.3, Fig. 10; averaging::RetargetDisplacements), optionally the
-// recording's own head translation and roll, and every frame kept within the caricature
+// recording's own head translation, roll and scale, and every frame kept within the caricature
 // constraints.
 //
 // Frames: the caricature's canonical frame is its own triangle normalisation
@@ -57,10 +57,13 @@ struct AnimateOptions {
   // (0: the expression's, scaled so resampling keeps the duration).
   int num_frames = 0;
   double fps = 0.0;
-  // Gain on the recording's head translation and roll (0: a still head, 1: as recorded). Needs
-  // a HeadMotion with as many frames as the expression. Head scale (distance to the camera) is
-  // not carried over. Range [0, 5].
+  // Gain on the recording's head translation, roll and scale (0: a still head, 1: as recorded;
+  // the scale s becomes s^gain). Needs a HeadMotion with as many frames as the expression. Range
+  // [0, 5].
   double head_motion = 0.0;
+  // Whether the head's scale (its distance to the camera) is carried over with the head motion;
+  // off: translation and roll only, the drawing keeps its size.
+  bool head_scale = true;
   // Every frame kept within the caricature constraints (paper 5.1: the mouth between the nose
   // and the chin, the lips inside the jaw; 3.3: no crossing contours): a frame that breaks one
   // gets the smallest adjustment that meets them all (caricature::Adjust), a sound frame is left
@@ -117,8 +120,8 @@ struct Animation {
 // (the face the caricature was made from; pass the same shape twice for a real, unexaggerated
 // face). Frame k in the caricature's canonical frame:
 //     q_k = caricature_neutral + ScaleDisplacement(d_k, scales)
-// then the head motion (rotation by head_motion * roll about the canonical origin, plus
-// head_motion * translation), then the constraint adjustment (options.adjust), then mapped into
+// then the head motion (scaling by scale^head_motion when options.head_scale and rotation by
+// head_motion * roll about the canonical origin, plus head_motion * translation), then the constraint adjustment (options.adjust), then mapped into
 // the image. d_k: the expression's displacements
 // after extrapolation and resampling. `head` may be null unless options.head_motion > 0.
 // Throws expcap::Error on bad options, a face that cannot be normalised, or head motion whose
