@@ -2,7 +2,7 @@
 find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 # nlohmann's JSON (header-only) is public: text_file.h returns its json.
 expcap_add_library(base SRCS src/atomic_file.cc src/error.cc src/sha256.cc src/data_path.cc
-  src/text_file.cc
+  src/text_file.cc src/two_lanes.cc
   PUBLIC_LINK nlohmann_json::nlohmann_json
   PRIVATE_LINK OpenSSL::Crypto)
 # Where FindDataFile looks besides $EXPCAP_DATA_DIR: the installed models (share/expcap, see

@@ -10,9 +10,13 @@
 #    (expcap compare), from the true first frame and from --init auto;
 #  - per clip, the frames with a part contour crossing itself or another part (expcap: found,
 #    repaired, written as failed; dlib: found), from the track command's summary.
-# CPU time, not wall time: the bench machine is shared (2 cores, other builds), and the ratio of
-# CPU times is what stays put. Nothing is committed; everything goes to a temporary folder.
+# Both wall time and CPU time (user + sys) of each run over decoding alone: the issue's goal is
+# wall time (the tracker decodes ahead and fits on the second core, so its wall time is below
+# its CPU time), while the ratio of CPU times is what stays put on a shared machine (2 cores,
+# other builds); the load (uptime) is printed with each clip. Nothing is committed; everything
+# goes to a temporary folder.
 #   bench/compare.sh [BUILD_DIR] [OUT_DIR]
+# EXPCAP_COMPARE_PARTS (default "annotated videos generated") picks the parts to run.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 build="${1:-$here/build}"
@@ -21,13 +25,15 @@ mkdir -p "$out"
 expcap="$build/cli/expcap"
 lk="$build/bench/lk_track"
 data="${EXPCAP_SHARED_DATA:-$here/../shared/data}"
+parts=" ${EXPCAP_COMPARE_PARTS:-annotated videos generated} "
 for b in "$expcap" "$lk"; do [[ -x "$b" ]] || { echo "compare.sh: $b not built" >&2; exit 1; }; done
 
-# cpu CMD...: runs CMD, prints its user+sys CPU seconds.
+# cpu CMD...: runs CMD, prints its user+sys CPU seconds; its wall seconds go to $out/wall.txt.
 cpu() {
-  /usr/bin/time -f "%U %S" -o "$out/time.txt" "$@" >/dev/null 2>"$out/stderr.txt" ||
+  /usr/bin/time -f "%U %S %e" -o "$out/time.txt" "$@" >/dev/null 2>"$out/stderr.txt" ||
     { echo "failed: $*" >&2; tail -3 "$out/stderr.txt" >&2; return 1; }
   awk '{printf "%.3f", $1 + $2}' "$out/time.txt"
+  awk '{printf "%.3f", $3}' "$out/time.txt" >"$out/wall.txt"
 }
 
 # run_all NAME VIDEO: decode floors and the four trackers on VIDEO; CSVs in $out/NAME.*.csv.
@@ -35,34 +41,42 @@ run_all() {
   local name="$1" video="$2"
   local frames dec probe t_def t_d1 t_d10 t_lk
   frames=$("$expcap" -q probe --count --json "$video" | awk -F': ' '/decoded_frames/ {gsub(",","",$2); print $2}')
+  local w_dec w_def w_d10
   dec=$(cpu ffmpeg -v error -threads 1 -i "$video" -f null -)
+  w_dec=$(cat "$out/wall.txt")
   probe=$(cpu "$expcap" -q probe --count "$video")
   t_def=$(cpu "$expcap" track "$video" --init auto -o "$out/$name.expcap.json" --csv "$out/$name.expcap.csv")
+  w_def=$(cat "$out/wall.txt")
   local stats cross cross_d1
   stats=$(grep -o "[0-9]* refits" "$out/stderr.txt" | head -1)
   cross=$(grep -o "contour crossings on .*" "$out/stderr.txt" | head -1)
   t_d1=$(cpu "$expcap" track "$video" --tracker dlib --dlib-detect-every 1 -o "$out/$name.dlib1.json" --csv "$out/$name.dlib1.csv")
   cross_d1=$(grep -o "contour crossings on [0-9]* frames" "$out/stderr.txt" | head -1)
   t_d10=$(cpu "$expcap" -q track "$video" --tracker dlib --dlib-detect-every 10 -o "$out/$name.dlib10.json" --csv "$out/$name.dlib10.csv")
+  w_d10=$(cat "$out/wall.txt")
   t_lk=$(cpu "$lk" "$video" "$out/$name.lk.csv")
   echo "$name: $frames frames; CPU s (x decode, ms/frame): decode $dec, probe $probe;" \
     "expcap $t_def ($(awk -v a="$t_def" -v b="$dec" -v n="$frames" 'BEGIN {printf "%.1fx, %.2f", a/b, 1000*a/n}'); $stats)," \
     "dlib every frame $t_d1 ($(awk -v a="$t_d1" -v b="$dec" -v n="$frames" 'BEGIN {printf "%.1fx, %.2f", a/b, 1000*a/n}'))," \
     "dlib detect/10 $t_d10 ($(awk -v a="$t_d10" -v b="$dec" -v n="$frames" 'BEGIN {printf "%.1fx, %.2f", a/b, 1000*a/n}'))," \
     "LK $t_lk ($(awk -v a="$t_lk" -v b="$dec" -v n="$frames" 'BEGIN {printf "%.1fx, %.2f", a/b, 1000*a/n}'))"
+  echo "$name: wall s (x decode's wall): decode $w_dec, expcap $w_def" \
+    "($(awk -v a="$w_def" -v b="$w_dec" 'BEGIN {printf "%.1fx", a/b}'))," \
+    "dlib detect/10 $w_d10 ($(awk -v a="$w_d10" -v b="$w_dec" 'BEGIN {printf "%.1fx", a/b}'));" \
+    "load $(cut -d' ' -f1 /proc/loadavg)"
   echo "$name: expcap $cross; dlib every frame $cross_d1"
 }
 
 echo "== bench/compare.sh $(date -u +%FT%TZ), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg), $(git -C "$here" rev-parse --short HEAD)"
 ann="$data/annotated"
-if [[ -f "$ann/talking_dev.webm" ]]; then
+if [[ "$parts" == *" annotated "* && -f "$ann/talking_dev.webm" ]]; then
   echo "-- annotated dev slice (1000 frames), error vs the annotation (README rule)"
   run_all annotated "$ann/talking_dev.webm"
   for m in expcap dlib1 dlib10 lk; do
     python3 "$here/bench/score_annotated.py" "$out/annotated.$m.csv" "$ann/talking_dev.truth.csv"
   done
 fi
-if [[ -d "$data/videos" ]]; then
+if [[ "$parts" == *" videos "* && -d "$data/videos" ]]; then
   echo "-- real clips, vs dlib detector + predictor on every frame"
   for v in "$data"/videos/*.mp4; do
     n=$(basename "$v" .mp4)
@@ -73,19 +87,21 @@ if [[ -d "$data/videos" ]]; then
   done
 fi
 
-echo "-- generated clips (head turns 20 deg out of plane, in-plane motion, blinks, talking, motion blur), vs truth"
-"$expcap" -q synth -o "$out/gen" --people 3 --expressions happiness,surprise --width 640 --height 480 \
-  --frames 150 --iod 100 --yaw 20 --blink-every 2 --talk 0.15 --motion-blur 0.5 >/dev/null
-for v in "$out"/gen/*.mp4; do
-  n=$(basename "$v" .mp4)
-  truth="$out/gen/$n.truth.csv"
-  "$expcap" -q track "$v" --init "$truth" -o "$out/$n.given.json"
-  "$expcap" -q track "$v" --init auto -o "$out/$n.auto.json"
-  "$expcap" -q track "$v" --tracker dlib --dlib-detect-every 1 -o "$out/$n.dlib1.json"
-  for m in given auto dlib1; do
-    printf "%s %-6s " "$n" "$m"
-    "$expcap" -q compare "$out/$n.$m.json" "$out/gen/$n.truth.json" --json |
-      python3 -c 'import json,sys; j=json.load(sys.stdin); print("mean %.2f %% p95 %.2f %% max %.2f %%, failed %d" % (100*j["mean"], 100*j["p95"], 100*j["worst"], j["track_failures"]))'
+if [[ "$parts" == *" generated "* ]]; then
+  echo "-- generated clips (head turns 20 deg out of plane, in-plane motion, blinks, talking, motion blur), vs truth"
+  "$expcap" -q synth -o "$out/gen" --people 3 --expressions happiness,surprise --width 640 --height 480 \
+    --frames 150 --iod 100 --yaw 20 --blink-every 2 --talk 0.15 --motion-blur 0.5 >/dev/null
+  for v in "$out"/gen/*.mp4; do
+    n=$(basename "$v" .mp4)
+    truth="$out/gen/$n.truth.csv"
+    "$expcap" -q track "$v" --init "$truth" -o "$out/$n.given.json"
+    "$expcap" -q track "$v" --init auto -o "$out/$n.auto.json"
+    "$expcap" -q track "$v" --tracker dlib --dlib-detect-every 1 -o "$out/$n.dlib1.json"
+    for m in given auto dlib1; do
+      printf "%s %-6s " "$n" "$m"
+      "$expcap" -q compare "$out/$n.$m.json" "$out/gen/$n.truth.json" --json |
+        python3 -c 'import json,sys; j=json.load(sys.stdin); print("mean %.2f %% p95 %.2f %% max %.2f %%, failed %d" % (100*j["mean"], 100*j["p95"], 100*j["worst"], j["track_failures"]))'
+    done
   done
-done
+fi
 echo "outputs in $out"

@@ -17,6 +17,7 @@
 #include "commands.h"
 #include "expcap/base/error.h"
 #include "expcap/capture/image_folder_source.h"
+#include "expcap/capture/prefetch_source.h"
 #include "expcap/capture/video_writer.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/tracking/block_tracker.h"
@@ -132,7 +133,18 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
   capture::VideoReaderOptions video_options;
   video_options.autorotate = !a.no_autorotate;
   video_options.threads = flags.threads;
-  auto source = capture::OpenFrameSource(a.video, video_options);
+  // The block tracker and the fit read intensity only: without an overlay or colour segmentation
+  // the reader delivers the luma plane and skips the BGR conversion (issue 7). The dlib baseline
+  // keeps dlib's own input (BGR).
+  const bool blocks = a.tracker != "dlib";
+  // --threads 1: the fit after the blocks on one thread, and no decoding ahead (same track).
+  if (flags.threads == 1) a.options.threads = 1;
+  video_options.gray = blocks && a.overlay.empty() && a.options.segment_every == 0;
+  std::unique_ptr<capture::FrameSource> source = capture::OpenFrameSource(a.video, video_options);
+  // Decoding ahead on its own thread (the second core) while the current frame is tracked.
+  if (blocks && flags.threads != 1) {
+    source = std::make_unique<capture::PrefetchingSource>(std::move(source));
+  }
   const capture::SourceInfo info = source->info();
 
   tracking::FaceDetectorOptions detector_options;

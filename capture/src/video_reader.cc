@@ -208,8 +208,14 @@ class VideoReader::Impl {
   // demuxer resyncs. Smaller gaps are what damaged packets dropped by the demuxer look like
   // (AVI-like containers then shift later timestamps): fewer frames, not an error.
   void CheckReachedTheEnd();
-  // Converts frame_ to 8-bit BGR, turned upright when autorotating.
-  cv::Mat ConvertToBgr();
+  // Converts frame_ to 8-bit BGR (or grey with VideoReaderOptions::gray), turned upright when
+  // autorotating.
+  cv::Mat Convert();
+  // Fills `out` with frame_ converted: bgr, or gray when gray_ is set.
+  void ConvertInto(Frame* out) {
+    (gray_ ? out->gray : out->bgr) = Convert();
+    (gray_ ? out->bgr : out->gray).release();
+  }
   // Throws for a frame larger than the options allow (a damaged header's claim, usually).
   void CheckFrameSize(int width, int height) const {
     if (static_cast<int64_t>(width) * height > max_frame_pixels_) {
@@ -235,6 +241,7 @@ class VideoReader::Impl {
   AVStream* stream_ = nullptr;  // owned by format_
   int stream_index_ = -1;
   int64_t max_frame_pixels_ = 0;  // VideoReaderOptions::max_frame_pixels
+  bool gray_ = false;             // VideoReaderOptions::gray
   int64_t start_pts_ = 0;   // stream start time, stream time base
   bool draining_ = false;   // null packet sent: only buffered frames remain
   bool finished_ = false;   // decoder returned AVERROR_EOF
@@ -286,6 +293,7 @@ VideoReader::Impl::Impl(std::string bytes, const std::string& name,
 
 void VideoReader::Impl::OpenStream(const VideoReaderOptions& options) {
   max_frame_pixels_ = options.max_frame_pixels;
+  gray_ = options.gray;
   // Before avformat_find_stream_info, whose trial decoding would already allocate frames of the
   // size the container claims.
   for (unsigned i = 0; i < format_->nb_streams; ++i) {
@@ -456,16 +464,19 @@ double VideoReader::Impl::FrameTimestamp() {
   return ToSeconds(pts - start_pts_, stream_->time_base);
 }
 
-cv::Mat VideoReader::Impl::ConvertToBgr() {
+cv::Mat VideoReader::Impl::Convert() {
   const int w = frame_->width, h = frame_->height, fmt = frame_->format;
   const int colorspace = frame_->colorspace, range = frame_->color_range;
   CheckFrameSize(w, h);
   if (!sws_ || w != sws_width_ || h != sws_height_ || fmt != sws_format_ ||
       colorspace != sws_colorspace_ || range != sws_range_) {
-    SwsContext* raw = sws_getContext(w, h, static_cast<AVPixelFormat>(fmt), w, h, AV_PIX_FMT_BGR24,
+    SwsContext* raw = sws_getContext(w, h, static_cast<AVPixelFormat>(fmt), w, h,
+                                     gray_ ? AV_PIX_FMT_GRAY8 : AV_PIX_FMT_BGR24,
                                      SWS_BILINEAR | SWS_ACCURATE_RND | SWS_FULL_CHR_H_INT, nullptr,
                                      nullptr, nullptr);
-    if (raw == nullptr) Fail("cannot convert pixel format " + info.pixel_format + " to BGR");
+    if (raw == nullptr) {
+      Fail("cannot convert pixel format " + info.pixel_format + (gray_ ? " to grey" : " to BGR"));
+    }
     sws_.reset(raw);
     // YUV->RGB matrix from the stream's colour metadata (BT.601 when unspecified, as players do
     // for SD content); full ("JPEG") range when flagged.
@@ -486,11 +497,11 @@ cv::Mat VideoReader::Impl::ConvertToBgr() {
     sws_colorspace_ = colorspace;
     sws_range_ = range;
   }
-  cv::Mat bgr(h, w, CV_8UC3);
-  uint8_t* dst[1] = {bgr.data};
-  const int dst_stride[1] = {static_cast<int>(bgr.step[0])};
+  cv::Mat out(h, w, gray_ ? CV_8UC1 : CV_8UC3);
+  uint8_t* dst[1] = {out.data};
+  const int dst_stride[1] = {static_cast<int>(out.step[0])};
   sws_scale(sws_.get(), frame_->data, frame_->linesize, 0, h, dst, dst_stride);
-  return Orient(std::move(bgr), orientation_);
+  return Orient(std::move(out), orientation_);
 }
 
 bool VideoReader::Impl::Read(Frame* frame) {
@@ -506,7 +517,7 @@ bool VideoReader::Impl::Read(Frame* frame) {
     return false;
   }
   frame->timestamp_s = FrameTimestamp();
-  frame->bgr = ConvertToBgr();
+  ConvertInto(frame);
   frame->index = next_index_++;
   last_timestamp_s_ = frame->timestamp_s;
   av_frame_unref(frame_.get());
@@ -554,7 +565,7 @@ void VideoReader::Impl::SeekTo(double t_s) {
     }
     Frame found;
     found.timestamp_s = ts;
-    found.bgr = ConvertToBgr();
+    ConvertInto(&found);
     found.index = info.fps > 0 ? std::llround(ts * info.fps) : 0;
     last_timestamp_s_ = ts;
     av_frame_unref(frame_.get());

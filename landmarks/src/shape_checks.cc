@@ -52,7 +52,26 @@ void SegmentEnds(Part part, int k, int* i0, int* i1) {
   *i1 = pts[static_cast<size_t>((k + 1) % n)];
 }
 
+// Minimum depth (shape units) of a counted crossing for a tolerance in IOD units: 0 counts all.
+double MinDepth(const Shape& s, double tolerance_iod) {
+  if (!(tolerance_iod > 0)) return 0.0;
+  const double iod = s.InterOcularDistance();
+  return std::isfinite(iod) ? tolerance_iod * iod : 0.0;
+}
+
+// Whether segments (a0, a1) and (b0, b1) of `s` cross deeper than min_depth (any crossing when 0).
+bool Counts(const Shape& s, int a0, int a1, int b0, int b1, double min_depth) {
+  if (!SegmentsCross(s[a0], s[a1], s[b0], s[b1])) return false;
+  return min_depth <= 0 || CrossingDepth(s[a0], s[a1], s[b0], s[b1]) > min_depth;
+}
+
 }  // namespace
+
+double CrossingDepth(const Eigen::Vector2d& a0, const Eigen::Vector2d& a1,
+                     const Eigen::Vector2d& b0, const Eigen::Vector2d& b1) {
+  return std::min({DistanceToSegment(a0, b0, b1), DistanceToSegment(a1, b0, b1),
+                   DistanceToSegment(b0, a0, a1), DistanceToSegment(b1, a0, a1)});
+}
 
 bool SegmentsCross(const Eigen::Vector2d& a0, const Eigen::Vector2d& a1, const Eigen::Vector2d& b0,
                    const Eigen::Vector2d& b1) {
@@ -87,8 +106,9 @@ double DistanceToSegment(const Eigen::Vector2d& p, const Eigen::Vector2d& a,
   return (p - (a + t * d)).norm();
 }
 
-std::vector<ContourCrossing> FindSelfCrossings(const Shape& s, Part part) {
+std::vector<ContourCrossing> FindSelfCrossings(const Shape& s, Part part, double tolerance_iod) {
   std::vector<ContourCrossing> out;
+  const double min_depth = MinDepth(s, tolerance_iod);
   const int m = NumSegments(part);
   const bool closed = PartIsClosed(part);
   for (int k = 0; k < m; ++k) {
@@ -100,15 +120,17 @@ std::vector<ContourCrossing> FindSelfCrossings(const Shape& s, Part part) {
       int b0, b1;
       SegmentEnds(part, l, &b0, &b1);
       if (!Finite(s[b0]) || !Finite(s[b1])) continue;
-      if (SegmentsCross(s[a0], s[a1], s[b0], s[b1])) out.push_back({part, a0, a1, part, b0, b1});
+      if (Counts(s, a0, a1, b0, b1, min_depth)) out.push_back({part, a0, a1, part, b0, b1});
     }
   }
   return out;
 }
 
-std::vector<ContourCrossing> FindCrossingsBetween(const Shape& s, Part a, Part b) {
+std::vector<ContourCrossing> FindCrossingsBetween(const Shape& s, Part a, Part b,
+                                                  double tolerance_iod) {
   std::vector<ContourCrossing> out;
   if (a == b) return out;
+  const double min_depth = MinDepth(s, tolerance_iod);
   if (!PartBox(s, a).Overlaps(PartBox(s, b))) return out;
   const int ma = NumSegments(a), mb = NumSegments(b);
   for (int k = 0; k < ma; ++k) {
@@ -124,20 +146,21 @@ std::vector<ContourCrossing> FindCrossingsBetween(const Shape& s, Part a, Part b
       Box sb;
       sb.Add(s[b0]), sb.Add(s[b1]);
       if (!sa.Overlaps(sb)) continue;
-      if (SegmentsCross(s[a0], s[a1], s[b0], s[b1])) out.push_back({a, a0, a1, b, b0, b1});
+      if (Counts(s, a0, a1, b0, b1, min_depth)) out.push_back({a, a0, a1, b, b0, b1});
     }
   }
   return out;
 }
 
-std::vector<ContourCrossing> FindContourCrossings(const Shape& s) {
+std::vector<ContourCrossing> FindContourCrossings(const Shape& s, double tolerance_iod) {
   std::vector<ContourCrossing> out;
   for (int i = 0; i < kNumParts; ++i) {
     const Part a = kAllParts[static_cast<size_t>(i)];
-    const auto self = FindSelfCrossings(s, a);
+    const auto self = FindSelfCrossings(s, a, tolerance_iod);
     out.insert(out.end(), self.begin(), self.end());
     for (int j = i + 1; j < kNumParts; ++j) {
-      const auto between = FindCrossingsBetween(s, a, kAllParts[static_cast<size_t>(j)]);
+      const auto between =
+          FindCrossingsBetween(s, a, kAllParts[static_cast<size_t>(j)], tolerance_iod);
       out.insert(out.end(), between.begin(), between.end());
     }
   }

@@ -75,12 +75,13 @@ class BatchCli : public ::testing::Test {
       const std::string name = "c" + std::to_string(k++);
       const auto clip =
           samples::WriteClip(samples::MakePerson(person, 5 + person, 50.0), o, Dir() / "clips", name);
-      // Started from the true points with the tracker's default fit on every frame (blocks alone,
-      // --refit-every 0, kink the small generated mouths and the contour check then marks frames
-      // failed); the tracker_options column is still passed through.
+      // Started from the true points, blocks alone (--refit-every 0): fast, deterministic, and
+      // every frame good (the contour check's tolerance, TrackVideoOptions::contour_tolerance_iod,
+      // no longer takes the sub-pixel kinks of these small mouths for folds); the
+      // tracker_options column is passed through.
       manifest += "clips/" + name + ".mp4,p" + std::to_string(person) + "," +
                   std::string(samples::ExpressionName(e)) + ",clips/" + name +
-                  ".truth.csv,--refit-every 1\n";
+                  ".truth.csv,--refit-every 0\n";
     }
     good_manifest_ = manifest;
     std::ofstream(Dir() / "clips" / "broken.mp4") << "this is not a video";
@@ -186,7 +187,7 @@ TEST_F(BatchCli, ParallelItemsFailuresSummaryAndResumption) {
 
   // A changed setting of one row redoes that row only.
   std::string changed = good_manifest_;
-  changed.replace(changed.rfind("--refit-every 1"), 15, "--refit-every 1 --block 13");
+  changed.replace(changed.rfind("--refit-every 0"), 15, "--refit-every 0 --block 13");
   std::ofstream(Dir() / "changed.csv") << changed;
   RunCommand(Expcap() + " batch " + Q(Dir() / "changed.csv") + " --db " + Q(Dir() / "lib3.sqlite") +
              " -o " + Q(out));
@@ -198,7 +199,7 @@ TEST_F(BatchCli, ParallelItemsFailuresSummaryAndResumption) {
 TEST_F(BatchCli, ItemEqualsTheCommandsTypedByHand) {
   const fs::path out = Dir() / "single", db = Dir() / "single.sqlite";
   std::ofstream(Dir() / "one.csv") << "video,person,expression,init,tracker_options\n"
-                                   << "clips/c1.mp4,p1,happiness,clips/c1.truth.csv,--refit-every 1\n";
+                                   << "clips/c1.mp4,p1,happiness,clips/c1.truth.csv,--refit-every 0\n";
   ASSERT_EQ(RunCommand(Expcap() + " batch " + Q(Dir() / "one.csv") + " --db " + Q(db) + " -o " +
                        Q(out))
                 .exit_code,
@@ -211,7 +212,7 @@ TEST_F(BatchCli, ItemEqualsTheCommandsTypedByHand) {
                           std::to_string(item.at("segment")[1].get<int>());
   for (const std::string& c : {
            " track " + Q(Dir() / "clips/c1.mp4") + " --init " + Q(Dir() / "clips/c1.truth.csv") +
-               " -o " + Q(hand / "t.json") + " --refit-every 1",
+               " -o " + Q(hand / "t.json") + " --refit-every 0",
            " normalize " + Q(hand / "t.json") + " -o " + Q(hand / "m.json") +
                " --neutral first --interpolate",
            " library add --db " + Q(hdb) + " --expression happiness --person p1 " +

@@ -17,3 +17,5 @@ expcap_add_test(capture video_audio SRCS video_audio_test.cc
   LINK expcap::capture nlohmann_json::nlohmann_json)
 expcap_add_test(capture letterbox SRCS letterbox_test.cc
   LINK expcap::capture)
+expcap_add_test(capture prefetch_source SRCS prefetch_source_test.cc
+  LINK expcap::capture nlohmann_json::nlohmann_json)

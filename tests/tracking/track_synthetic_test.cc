@@ -7,7 +7,9 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <vector>
 
+#include "expcap/base/error.h"
 #include "expcap/samples/synthetic.h"
 #include "expcap/tracking/face_detector.h"
 #include "expcap/tracking/track_video.h"
@@ -85,6 +87,44 @@ TEST(TrackSynthetic, AllExpressionsSeveralPeopleUnderOnePercent) {
   }
   std::printf("all: mean NME %.3f%%, worst frame %.3f%%\n", 100 * sum / clips, 100 * worst);
   EXPECT_LT(sum / clips, 0.01);
+}
+
+// The fit on the second thread (TrackVideoOptions::threads = 2, the default) gives the very track
+// of one thread: the same records, bit for bit, and the same statistics.
+TEST(TrackSynthetic, TwoThreadsTrackEqualsOneThread) {
+  FaceLandmarkDetector detector;
+  const samples::ClipGenerator gen(samples::MakePerson(1, 1001, 80.0),
+                                   SmallClip(samples::Expression::kSurprise, 8));
+  const Refitter refit = [&](const cv::Mat& image, const landmarks::Shape& current)
+      -> std::optional<landmarks::Shape> {
+    return detector.Refit(image, DlibBoxFromShape(current)).shape_in_image;
+  };
+  std::vector<landmarks::ShapeSequence> tracks;
+  std::vector<TrackVideoStats> stats(2);
+  for (int threads : {1, 2}) {
+    TrackVideoOptions options;
+    options.threads = threads;
+    testing::GeneratorSource source(gen);
+    tracks.push_back(TrackVideo(source, gen.TruthInImage(0), {}, options, {}, {},
+                                &stats[static_cast<size_t>(threads - 1)], refit));
+  }
+  ASSERT_EQ(tracks[0].frames.size(), tracks[1].frames.size());
+  EXPECT_GT(stats[1].refits, 50);
+  EXPECT_EQ(stats[0].refits, stats[1].refits);
+  EXPECT_EQ(stats[0].tracked, stats[1].tracked);
+  for (size_t k = 0; k < tracks[0].frames.size(); ++k) {
+    const auto &a = tracks[0].frames[k], &b = tracks[1].frames[k];
+    EXPECT_EQ(a.success, b.success) << k;
+    EXPECT_EQ(a.confidence, b.confidence) << k;
+    for (int i = 0; i < landmarks::kNumPoints; ++i) {
+      if (!a.success) break;
+      ASSERT_EQ(a.shape[i].x(), b.shape[i].x()) << "frame " << k << " point " << i;
+      ASSERT_EQ(a.shape[i].y(), b.shape[i].y()) << "frame " << k << " point " << i;
+    }
+  }
+  TrackVideoOptions bad;
+  bad.threads = 3;
+  EXPECT_THROW(bad.Check(), Error);
 }
 
 }  // namespace

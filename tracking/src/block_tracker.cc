@@ -259,7 +259,11 @@ void BlockTracker::UpdateTemplates(const cv::Mat& gray, const Affine2d& image_fr
   }
 }
 
-TrackStep BlockTracker::Track(const cv::Mat& frame) {
+TrackStep BlockTracker::Track(const cv::Mat& frame) { return Track(frame, {}); }
+
+TrackStep BlockTracker::Track(
+    const cv::Mat& frame,
+    const std::function<void(const landmarks::Shape& predicted_in_image)>& on_stabilised) {
   if (!started_ || lost_) throw std::logic_error("BlockTracker::Track before Start or when lost");
   const cv::Mat gray = ToGray(frame, true);
   Require(gray.size() == size_, "tracker: frame size changed from " + std::to_string(size_.width) +
@@ -290,6 +294,11 @@ TrackStep BlockTracker::Track(const cv::Mat& frame) {
   const Affine2d image_from_stab = landmarks::Inverse(stab_from_image);
   const double scale_now =
       (ref_now[0] - ref_now[1]).norm() / std::max(first_reference_distance_, 1e-9);
+  if (on_stabilised) {
+    // Last frame's points, moved with the head: image <- stabilised (now) <- image (last frame).
+    const Affine2d now_from_last = landmarks::Compose(image_from_stab, landmarks::Inverse(image_from_stab_));
+    on_stabilised(landmarks::Apply(now_from_last, last_shape_));
+  }
 
   // Step 3: every other point in the stabilised frame.
   std::vector<Eigen::Vector2d> new_in_stab(kNumPoints);

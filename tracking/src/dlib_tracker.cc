@@ -40,6 +40,9 @@ void DlibTrackOptions::Check() const {
           "dlib tracking: min_box_iou must be in [0, 1), got " + std::to_string(min_box_iou));
   Require(max_scale_change > 0.0 && std::isfinite(max_scale_change),
           "dlib tracking: max_scale_change must be > 0, got " + std::to_string(max_scale_change));
+  Require(contour_tolerance_iod >= 0.0 && contour_tolerance_iod < 0.5,
+          "dlib tracking: contour_tolerance_iod must be in [0, 0.5), got " +
+              std::to_string(contour_tolerance_iod));
   Require(min_skin_fraction >= 0.0 && min_skin_fraction <= 1.0,
           "dlib tracking: min_skin_fraction must be in [0, 1], got " + std::to_string(min_skin_fraction));
   Require(max_frames == -1 || max_frames > 0,
@@ -149,7 +152,9 @@ landmarks::ShapeSequence DlibTrackVideo(capture::FrameSource& source, FaceLandma
       for (Eigen::Vector2d& p : rec.shape.points) p = (p.array() + 0.5).floor().matrix();
       previous = rec.shape;
       ++local.face_found;
-      if (!lm::FindContourCrossings(rec.shape).empty()) ++local.crossing_frames;
+      if (!lm::FindContourCrossings(rec.shape, options.contour_tolerance_iod).empty()) {
+        ++local.crossing_frames;
+      }
     } else {
       rec.success = false;
       rec.confidence = 0.0;

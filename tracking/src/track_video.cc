@@ -1,11 +1,14 @@
 #include "expcap/tracking/track_video.h"
 
+#include <atomic>
 #include <chrono>
+#include <memory>
 #include <cmath>
 #include <string>
 #include <vector>
 
 #include "expcap/base/error.h"
+#include "expcap/base/two_lanes.h"
 #include "expcap/capture/skin_segmentation.h"
 #include "expcap/landmarks/shape_checks.h"
 #include "expcap/tracking/point_fusion.h"
@@ -81,6 +84,10 @@ void TrackVideoOptions::Check() const {
           "refit_confidence_drop must be in (0, 1], got " + std::to_string(refit_confidence_drop));
   Require(redetect_every >= 1,
           "redetect_every must be >= 1, got " + std::to_string(redetect_every));
+  Require(contour_tolerance_iod >= 0 && contour_tolerance_iod < 0.5,
+          "contour_tolerance_iod must be in [0, 0.5) IOD, got " +
+              std::to_string(contour_tolerance_iod));
+  Require(threads == 1 || threads == 2, "threads must be 1 or 2, got " + std::to_string(threads));
   Require(max_frames == -1 || max_frames >= 1,
           "max_frames must be -1 (all) or >= 1, got " + std::to_string(max_frames));
 }
@@ -140,7 +147,7 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
   } else {
     Require(static_cast<bool>(redetect), "no initial points and no face detector");
     const auto t0 = Clock::now();
-    const auto found = redetect(frame.bgr);
+    const auto found = redetect(capture::Pixels(frame));
     stats.redetect_ms += MsSince(t0);
     ++stats.redetections;
     Require(found.has_value(), "no face found in the first frame of '" + info.path +
@@ -152,17 +159,26 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
   // (RefitBiasOptions, block_tracker.h); re-anchoring then moves points onto the fit as before.
   if (!first_shape_in_image) tracker_options.refit_bias.enabled = false;
   BlockTracker tracker(tracker_options);
-  tracker.Start(frame.bgr, first);  // validates the points against the frame
+  tracker.Start(capture::Pixels(frame), first);  // validates the points against the frame
   PointFusionOptions fusion_options = options.fusion;
   if (first_shape_in_image) fusion_options.dead_zone_iod = options.given_points_dead_zone_iod;
   PointFusion fusion(fusion_options);
   fusion.Reset(first);
+  const auto crossings = [&](const landmarks::Shape& s) {
+    return landmarks::FindContourCrossings(s, options.contour_tolerance_iod);
+  };
   int since_fit = 0;  // frames tracked since the last fit
+  // The second thread for the periodic fit (options.threads = 2), made when there is a refitter.
+  std::unique_ptr<TwoLanes> lanes;
+  if (refit && options.refit_every > 0 && options.threads == 2) lanes = std::make_unique<TwoLanes>();
   double mean_confidence = 1.0;  // running mean of the frames' match confidence
 
   std::optional<capture::SkinModel> skin;
   std::optional<cv::Rect> face_box;
   if (options.segment_every > 0) {
+    Require(!frame.bgr.empty(), "video '" + info.path +
+                                    "': colour segmentation (segment_every) needs BGR frames, the "
+                                    "source delivers grey");
     try {
       skin = capture::SkinModel::LearnFromPolygon(frame.bgr, FacePolygon(first));
       stats.segmentation_used = true;
@@ -179,7 +195,7 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
   first_step.shape_in_image = first;
   first_step.point_confidence.fill(1.0);
   first_step.confidence = 1.0;
-  if (!landmarks::FindContourCrossings(first).empty()) {
+  if (!crossings(first).empty()) {
     // Given or detected points that no face has: tracked from, but not written as good.
     ++stats.crossing_frames;
     ++stats.crossing_marked;
@@ -197,15 +213,57 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
   int64_t lost_for = 0;  // consecutive lost frames
   while ((options.max_frames < 0 || stats.frames < options.max_frames) && source.Read(&frame)) {
     ++stats.frames;
-    Require(!frame.bgr.empty() && frame.bgr.type() == CV_8UC3,
+    // Colour (BGR) or, from a source asked for grey only, 8-bit luma: the blocks and the fit use
+    // intensity alone.
+    const cv::Mat& image = capture::Pixels(frame);
+    Require(!image.empty() && (image.type() == CV_8UC3 || image.type() == CV_8UC1),
             "video '" + info.path + "': frame " + std::to_string(frame.index) +
-                " is not 8-bit BGR");
+                " is not 8-bit BGR or grey");
     TrackStep step;
     bool marked = false;  // tracked, but the shape failed the contour check: written as failed
     if (!tracker.lost()) {
-      const auto t0 = Clock::now();
-      step = tracker.Track(frame.bgr);
-      stats.track_ms += MsSince(t0);
+      // The periodic fit of this frame starts from the previous frame's fused points carried
+      // along by the head's motion (the inner eye corners, matched first by the tracker), so it
+      // does not wait for the other points: with options.threads = 2 it runs on the second
+      // core while they are matched (issue 7).
+      const bool periodic_fit =
+          refit && options.refit_every > 0 && since_fit + 1 >= options.refit_every;
+      std::optional<landmarks::Shape> early_fit;
+      landmarks::Shape fit_from;
+      std::atomic<int> fit_from_state{0};  // 0: not yet, 1: fit_from is set, 2: never (threw)
+      const auto on_stabilised = [&](const landmarks::Shape& predicted) {
+        fit_from = predicted;
+        fit_from_state.store(1, std::memory_order_release);
+        fit_from_state.notify_one();
+      };
+      const auto track_now = [&] {
+        const auto t0 = Clock::now();
+        try {
+          step = periodic_fit ? tracker.Track(image, on_stabilised) : tracker.Track(image);
+        } catch (...) {
+          fit_from_state.store(2, std::memory_order_release);
+          fit_from_state.notify_one();
+          throw;
+        }
+        stats.track_ms += MsSince(t0);
+      };
+      const auto early_fit_now = [&] {
+        int state = fit_from_state.load(std::memory_order_acquire);
+        while (state == 0) {
+          fit_from_state.wait(0, std::memory_order_acquire);
+          state = fit_from_state.load(std::memory_order_acquire);
+        }
+        if (state != 1) return;
+        const auto t1 = Clock::now();
+        early_fit = refit(image, fit_from);
+        stats.refit_ms += MsSince(t1);
+      };
+      if (periodic_fit && lanes) {
+        lanes->Run([&](int lane) { lane == 0 ? track_now() : early_fit_now(); });
+      } else {
+        track_now();
+        if (periodic_fit) early_fit_now();
+      }
       if (step.success && skin && (stats.frames - 1) % options.segment_every == 0) {
         const auto t1 = Clock::now();
         const capture::FaceMask mask = capture::SegmentFace(frame.bgr, *skin, {}, face_box);
@@ -232,39 +290,46 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
         if (slipping) ++stats.refits_on_drop;
         const landmarks::Shape tracked = step.shape_in_image;  // the blocks' result alone
         std::optional<landmarks::Shape> target;  // this frame's fit, in the track's convention
-        const auto fit_now = [&] {
-          const auto t1 = Clock::now();
-          const auto fit = refit(frame.bgr, step.shape_in_image);
-          stats.refit_ms += MsSince(t1);
+        const auto use_fit = [&](const std::optional<landmarks::Shape>& fit) {
           ++stats.refits;
           since_fit = 0;
           if (fit && fit->AllFinite()) target = tracker.FitTarget(*fit);
         };
-        if (refit && options.refit_every > 0 && (since_fit >= options.refit_every || slipping)) {
+        // An extra fit (a confidence drop between periodic fits, a contour repair) starts from
+        // this frame's blocks: it is asked for because of them.
+        const auto fit_now = [&] {
+          const auto t1 = Clock::now();
+          const auto fit = refit(image, step.shape_in_image);
+          stats.refit_ms += MsSince(t1);
+          use_fit(fit);
+        };
+        if (periodic_fit) {
+          use_fit(early_fit);
+        } else if (refit && options.refit_every > 0 && slipping) {
           fit_now();
-          if (target) {
-            fusion.Update(*target);
-            tracker.SetShape(frame.bgr, fusion.shape());
-            step.shape_in_image = tracker.last_shape_in_image();
-          }
+        }
+        if (target) {
+          fusion.Update(*target);
+          tracker.SetShape(image, fusion.shape());
+          step.shape_in_image = tracker.last_shape_in_image();
         }
         // Contour check: a part folded over itself or across another (a block slid onto the
         // wrong edge, or a fit gone wrong) is repaired by the first sound one of the fit alone
         // and the blocks alone; when neither is sound the frame is marked failed. The tracker
         // goes on from the repaired (or its own) points.
-        if (!landmarks::FindContourCrossings(step.shape_in_image).empty()) {
+        if (!crossings(step.shape_in_image).empty()) {
           ++stats.crossing_frames;
           if (!target && refit) fit_now();
           std::optional<landmarks::Shape> sound;
-          if (target && landmarks::FindContourCrossings(*target).empty()) {
+          if (target && crossings(*target).empty()) {
             sound = *target;
-          } else if (landmarks::FindContourCrossings(tracked).empty()) {
+          } else if (crossings(tracked).empty()) {
             sound = tracked;
           }
           if (sound) {
             ++stats.crossing_repaired;
             fusion.Reset(*sound);
-            tracker.SetShape(frame.bgr, *sound);
+            tracker.SetShape(image, *sound);
             step.shape_in_image = tracker.last_shape_in_image();
           } else {
             ++stats.crossing_marked;
@@ -280,16 +345,16 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
       ++lost_for;
       if (try_now) {
         const auto t0 = Clock::now();
-        const auto found = redetect(frame.bgr);
+        const auto found = redetect(image);
         stats.redetect_ms += MsSince(t0);
         ++stats.redetections;
         if (found && found->AllFinite()) {
-          step = tracker.Reacquire(frame.bgr, *found);
+          step = tracker.Reacquire(image, *found);
           fusion.Reset(step.shape_in_image);
           since_fit = 0;
           ++stats.reacquisitions;
           lost_for = 0;
-          if (!landmarks::FindContourCrossings(step.shape_in_image).empty()) {
+          if (!crossings(step.shape_in_image).empty()) {
             ++stats.crossing_frames;
             ++stats.crossing_marked;
             marked = true;

@@ -9,10 +9,15 @@
 namespace expcap::capture {
 
 struct Frame {
-  cv::Mat bgr;               // 8-bit BGR, width x height of the source
+  cv::Mat bgr;               // 8-bit BGR, width x height of the source (empty if gray is set)
+  // 8-bit luma instead of bgr, from a source asked for grey only (VideoReaderOptions::gray).
+  cv::Mat gray;
   int64_t index = 0;         // 0-based index in decode order of presentation
   double timestamp_s = 0.0;  // presentation time in seconds from the stream's own timestamps
 };
+
+// The frame's pixels, whichever the source delivered: bgr, or gray when bgr is empty.
+inline const cv::Mat& Pixels(const Frame& frame) { return frame.bgr.empty() ? frame.gray : frame.bgr; }
 
 struct SourceInfo {
   std::string path;

@@ -22,6 +22,11 @@ struct VideoReaderOptions {
   // header can claim any size, and decoding one frame costs about 4.5 bytes a pixel (decoder
   // planes and the BGR copy): the default, 8192 x 8192, bounds that near 300 MB.
   int64_t max_frame_pixels = int64_t{8192} * 8192;
+  // Deliver 8-bit luma (Frame::gray, full range 0-255, swscale's conversion to GRAY8) instead of
+  // BGR (Frame::bgr stays empty): for consumers that need no colour (the tracker, issue 7). For
+  // YUV video it is the Y plane range-expanded, no chroma work: a 360x288 frame's conversion
+  // costs a fraction of the BGR one.
+  bool gray = false;
   void Check() const;
 };
 

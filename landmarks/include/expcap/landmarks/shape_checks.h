@@ -47,9 +47,22 @@ struct ContourCrossing {
 // parts. Empty for a sound shape; points that are not finite are skipped with their segments
 // (check Shape::AllFinite separately). A few microseconds (about 1500 segment pairs, with a
 // bounding-box test per pair of parts first).
-std::vector<ContourCrossing> FindContourCrossings(const Shape& shape);
+//
+// tolerance_iod (IOD units, >= 0): a crossing counts only when it is deeper than this, its depth
+// being the shortest distance from an end point of either segment to the other segment, i.e.
+// about how far one point must move to undo it (CrossingDepth). 0 counts every crossing and
+// touch (exact; the caricature constraints). The tracker uses a small tolerance: on a small face
+// (IOD 50 px) a cupid's-bow point a few tenths of a pixel across its neighbour's segment is
+// matching noise, not a fold; a folded eye or mouth is a crossing of a large part of the IOD.
+std::vector<ContourCrossing> FindContourCrossings(const Shape& shape, double tolerance_iod = 0.0);
 // The self-crossings of one part only / the crossings between two parts only.
-std::vector<ContourCrossing> FindSelfCrossings(const Shape& shape, Part part);
-std::vector<ContourCrossing> FindCrossingsBetween(const Shape& shape, Part a, Part b);
+std::vector<ContourCrossing> FindSelfCrossings(const Shape& shape, Part part,
+                                               double tolerance_iod = 0.0);
+std::vector<ContourCrossing> FindCrossingsBetween(const Shape& shape, Part a, Part b,
+                                                  double tolerance_iod = 0.0);
+// Depth of a crossing of [a0, a1] and [b0, b1] (same units as the points): the smallest distance
+// from one segment's end point to the other segment. 0 for a touch.
+double CrossingDepth(const Eigen::Vector2d& a0, const Eigen::Vector2d& a1,
+                     const Eigen::Vector2d& b0, const Eigen::Vector2d& b1);
 
 }  // namespace expcap::landmarks

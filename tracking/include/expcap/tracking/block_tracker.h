@@ -22,6 +22,7 @@
 #pragma once
 
 #include <array>
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -104,6 +105,13 @@ class BlockTracker {
   void Start(const cv::Mat& frame, const landmarks::Shape& shape_in_image);
   // Tracks the next frame (same size as the first). Before Start() it is a programmer error.
   TrackStep Track(const cv::Mat& frame);
+  // The same, calling `on_stabilised` as soon as the inner eye corners are matched (step 2, a
+  // small part of the frame's cost) with the last shape carried along by the head's motion
+  // since the last frame (previous points through the new stabilising similarity): a fit can
+  // start from it while the other points are matched (track_video.h). Not called when Track
+  // throws before.
+  TrackStep Track(const cv::Mat& frame,
+                  const std::function<void(const landmarks::Shape& predicted_in_image)>& on_stabilised);
   // After a loss: continues from points found by a detector in `frame`, keeping the first-frame
   // templates and stabilised frame. The frame's own result is returned (tracked from there).
   TrackStep Reacquire(const cv::Mat& frame, const landmarks::Shape& shape_in_image);

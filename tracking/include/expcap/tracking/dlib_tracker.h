@@ -28,6 +28,10 @@ struct DlibTrackOptions {
   double min_skin_fraction = 0.3;
   // Stop after this many frames (-1: whole source).
   int64_t max_frames = -1;
+  // Depth (IOD units) below which a contour crossing is not counted (FindContourCrossings): the
+  // same check as the block tracker's (TrackVideoOptions::contour_tolerance_iod), so the counts
+  // compare.
+  double contour_tolerance_iod = 0.02;
   void Check() const;  // Throws expcap::Error naming the offending field.
 };
 

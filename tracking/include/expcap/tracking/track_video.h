@@ -40,6 +40,15 @@ struct TrackVideoOptions {
   // many IOD of each disagreement (PointFusionOptions::dead_zone_iod): dlib's expression-dependent
   // error on top of the learned offset is not imported, drift beyond it still is corrected.
   double given_points_dead_zone_iod = 0.05;
+  // Contour check on every tracked frame (landmarks/shape_checks.h): crossings shallower than
+  // this (IOD units; about how far one point must move to undo it) are not folds. 0.02 IOD is
+  // 1 px on a 50 px face: generated faces that small have sub-pixel kinks at the cupid's bow from
+  // the blocks alone, which an exact check marked failed; a folded eye or mouth crosses deeper.
+  double contour_tolerance_iod = 0.02;
+  // 2: each periodic fit (refit_every) runs on a second thread while the blocks track the same
+  // frame (the fit starts from the previous frame's points, so it needs nothing of theirs);
+  // 1: one after the other on the caller's thread. The track is the same either way.
+  int threads = 2;
   int64_t max_frames = -1;  // stop after this many frames (-1: whole source)
   void Check() const;       // throws expcap::Error naming the bad field
 };
@@ -69,7 +78,9 @@ struct TrackVideoStats {
 // FaceLandmarkDetector::DetectLargest), kept abstract so the tracker does not depend on it.
 using Redetector = std::function<std::optional<landmarks::Shape>(const cv::Mat& bgr)>;
 // Fits the face's 59 points in a frame given the current estimate (normally dlib's shape predictor
-// in DlibBoxFromShape(current)), or nullopt.
+// in DlibBoxFromShape(current)), or nullopt. With TrackVideoOptions::threads = 2 it is called on
+// a second thread while the block tracker runs (never concurrently with itself or the
+// Redetector): it must not share unsynchronised state with the observer or the progress callback.
 using Refitter = std::function<std::optional<landmarks::Shape>(const cv::Mat& bgr,
                                                                const landmarks::Shape& current)>;
 // Called for every frame with its record, in order (for an overlay video, a live view...).
