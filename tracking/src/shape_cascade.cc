@@ -1,5 +1,7 @@
 #include "expcap/tracking/shape_cascade.h"
 
+#include <sys/mman.h>
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -8,6 +10,7 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <new>
 #include <utility>
 
 #include <dlib/geometry.h>
@@ -168,6 +171,21 @@ ShapeCascade ShapeCascade::Parse(std::string_view bytes, const std::string& wher
   return Read(in);
 }
 
+namespace {
+
+// `bytes` rounded up to whole 2 MB pages, 2 MB aligned, advised for transparent huge pages (a
+// no-op where the kernel has none); std::free releases it.
+void* AllocateHuge(size_t bytes) {
+  constexpr size_t kHuge = size_t{2} << 20;
+  const size_t size = std::max<size_t>(kHuge, (bytes + kHuge - 1) / kHuge * kHuge);
+  void* p = std::aligned_alloc(kHuge, size);
+  if (p == nullptr) throw std::bad_alloc();
+  madvise(p, size, MADV_HUGEPAGE);  // advice only: failure leaves ordinary pages
+  return p;
+}
+
+}  // namespace
+
 ShapeCascade ShapeCascade::Read(Reader& in) {
   if (in.Signed() != 1) in.Fail("unknown shape_predictor version");
   ShapeCascade c;
@@ -225,8 +243,21 @@ ShapeCascade ShapeCascade::Read(Reader& in) {
     }
   }
   if (!in.AtEnd()) in.Fail("trailing bytes after the model");
+  // The leaves into one huge-page block, level by level (each parsed vector freed once copied,
+  // so the peak is one level above the model's size).
+  size_t total = 0;
+  for (const Level& level : c.levels_) total += level.leaves.size();
+  c.leaf_arena_.reset(static_cast<float*>(AllocateHuge(std::max<size_t>(total, 1) * sizeof(float))));
+  float* at = c.leaf_arena_.get();
+  for (Level& level : c.levels_) {
+    std::copy(level.leaves.begin(), level.leaves.end(), at);
+    level.leaf_data = at;
+    at += level.leaves.size();
+    std::vector<float>().swap(level.leaves);
+  }
   return c;
 }
+
 
 std::shared_ptr<const ShapeCascade> ShapeCascade::Load(const std::filesystem::path& path) {
   static std::mutex mutex;
@@ -299,7 +330,7 @@ std::vector<Eigen::Vector2d> ShapeCascade::Run(const cv::Mat& image, const cv::R
     // order: the same float sums). The leaves are the model's bulk (65 MB) and a fit reads one
     // per tree from memory: the next leaves are prefetched while one is added (-20 % per fit).
     const Split* splits = level.splits.data();
-    const float* leaves = level.leaves.data();
+    const float* leaves = level.leaf_data;
     const size_t tree_stride = static_cast<size_t>(level.num_leaves) * dims;
     leaf_of.resize(static_cast<size_t>(level.num_trees));
     for (int t = 0; t < level.num_trees; ++t) {

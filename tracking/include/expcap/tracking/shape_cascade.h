@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -23,6 +24,7 @@
 #include <opencv2/core.hpp>
 
 namespace expcap::tracking {
+
 
 class ShapeCascade {
  public:
@@ -54,11 +56,20 @@ class ShapeCascade {
     std::vector<float> delta;  // x0, y0, x1, y1, ...
     int num_trees = 0, num_splits = 0, num_leaves = 0;  // per tree (complete binary trees)
     std::vector<Split> splits;                          // num_trees * num_splits
-    std::vector<float> leaves;  // num_trees * num_leaves * 2 num_parts, contiguous
+    std::vector<float> leaves;  // as parsed; moved into leaf_arena_ (then empty)
+    const float* leaf_data = nullptr;  // num_trees * num_leaves * 2 num_parts, contiguous
   };
   std::vector<Eigen::Vector2d> Run(const cv::Mat& image, const cv::Rect& box,
                                    std::vector<float> shape) const;
 
+  // All levels' leaves in one block of transparent huge pages (2 MB, madvise): a fit reads one
+  // leaf of 544 B from each of its 7500 trees, scattered over 65 MB, and with 4 kB pages nearly
+  // every read was a TLB miss on top of a cache miss (perf: 60 % of the cascade's samples on its
+  // prefetches). One block, not one per level, so that at most one 2 MB page is part-used.
+  struct FreeDeleter {
+    void operator()(float* p) const { std::free(p); }
+  };
+  std::unique_ptr<float, FreeDeleter> leaf_arena_;
   int num_parts_ = 0;
   std::vector<float> mean_;  // x0, y0, ... normalised frame
   std::vector<Level> levels_;
