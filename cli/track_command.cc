@@ -248,7 +248,8 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
       std::fprintf(stderr,
                    "track: %lld frames, %lld tracked, %lld lost, %lld re-acquired; "
                    "matching %.3f ms/frame, segmentation %.3f ms/frame, %lld refits (%lld on a "
-                   "confidence drop; %.3f ms/frame); contour crossings on %lld frames (%lld "
+                   "confidence drop, %lld redone after the blocks; %.3f ms/frame); contour "
+                   "crossings on %lld frames (%lld "
                    "repaired, %lld written as failed)\n",
                    static_cast<long long>(stats.frames), static_cast<long long>(stats.tracked),
                    static_cast<long long>(stats.lost),
@@ -257,6 +258,7 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
                    stats.segment_ms / std::max<int64_t>(1, stats.frames),
                    static_cast<long long>(stats.refits),
                    static_cast<long long>(stats.refits_on_drop),
+                   static_cast<long long>(stats.refits_redone),
                    stats.refit_ms / std::max<int64_t>(1, stats.frames),
                    static_cast<long long>(stats.crossing_frames),
                    static_cast<long long>(stats.crossing_repaired),

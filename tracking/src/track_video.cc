@@ -2,8 +2,9 @@
 
 #include <atomic>
 #include <chrono>
-#include <memory>
 #include <cmath>
+#include <cstdlib>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,7 @@
 #include "expcap/base/two_lanes.h"
 #include "expcap/capture/skin_segmentation.h"
 #include "expcap/landmarks/shape_checks.h"
+#include "expcap/tracking/face_detector.h"
 #include "expcap/tracking/point_fusion.h"
 
 namespace expcap::tracking {
@@ -56,6 +58,20 @@ bool InsideMask(const cv::Mat& mask, const Eigen::Vector2d& p) {
   return mask.at<uint8_t>(y, x) != 0;
 }
 
+// Whether two shapes give the Refitter nearly the same start: their face boxes
+// (DlibBoxFromShape, whole pixels) differ by at most `tolerance_px` in each edge.
+bool SameFaceBox(const landmarks::Shape& a, const landmarks::Shape& b, double tolerance_iod) {
+  try {
+    const double tolerance_px = tolerance_iod * b.InterOcularDistance();
+    const cv::Rect p = DlibBoxFromShape(a), q = DlibBoxFromShape(b);
+    return std::abs(p.x - q.x) <= tolerance_px && std::abs(p.y - q.y) <= tolerance_px &&
+           std::abs(p.br().x - q.br().x) <= tolerance_px &&
+           std::abs(p.br().y - q.br().y) <= tolerance_px;
+  } catch (const Error&) {
+    return false;  // no box (points not finite, eyes coinciding): never reuse
+  }
+}
+
 landmarks::FrameRecord RecordOf(const capture::Frame& frame, const TrackStep& step) {
   landmarks::FrameRecord r;
   r.frame_index = frame.index;
@@ -87,6 +103,9 @@ void TrackVideoOptions::Check() const {
   Require(contour_tolerance_iod >= 0 && contour_tolerance_iod < 0.5,
           "contour_tolerance_iod must be in [0, 0.5) IOD, got " +
               std::to_string(contour_tolerance_iod));
+  Require(fit_box_tolerance_iod >= 0 && fit_box_tolerance_iod <= 0.2,
+          "fit_box_tolerance_iod must be in [0, 0.2] IOD, got " +
+              std::to_string(fit_box_tolerance_iod));
   Require(threads == 1 || threads == 2, "threads must be 1 or 2, got " + std::to_string(threads));
   Require(max_frames == -1 || max_frames >= 1,
           "max_frames must be -1 (all) or >= 1, got " + std::to_string(max_frames));
@@ -222,10 +241,14 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
     TrackStep step;
     bool marked = false;  // tracked, but the shape failed the contour check: written as failed
     if (!tracker.lost()) {
-      // The periodic fit of this frame starts from the previous frame's fused points carried
-      // along by the head's motion (the inner eye corners, matched first by the tracker), so it
-      // does not wait for the other points: with options.threads = 2 it runs on the second
-      // core while they are matched (issue 7).
+      // The periodic fit of this frame is started speculatively from the previous frame's fused
+      // points carried along by the head's motion (the inner eye corners, matched first by the
+      // tracker), so it does not wait for the other points: with options.threads = 2 it runs on
+      // the second core while they are matched (issue 7). It is kept only when it started from
+      // nearly the face box the blocks' points give (the Refitter sees the shape only through
+      // DlibBoxFromShape; options.fit_box_tolerance_iod); otherwise (fast motion) the fit is
+      // redone from the blocks' points, after them. A fit from the predicted box alone cost
+      // accuracy on the real clips (lp_d14 frame 383: 10.4 % from dlib per frame).
       const bool periodic_fit =
           refit && options.refit_every > 0 && since_fit + 1 >= options.refit_every;
       std::optional<landmarks::Shape> early_fit;
@@ -304,7 +327,13 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
           use_fit(fit);
         };
         if (periodic_fit) {
-          use_fit(early_fit);
+          if (fit_from_state.load(std::memory_order_acquire) == 1 &&
+              SameFaceBox(fit_from, step.shape_in_image, options.fit_box_tolerance_iod)) {
+            use_fit(early_fit);
+          } else {
+            ++stats.refits_redone;
+            fit_now();
+          }
         } else if (refit && options.refit_every > 0 && slipping) {
           fit_now();
         }

@@ -45,10 +45,18 @@ struct TrackVideoOptions {
   // 1 px on a 50 px face: generated faces that small have sub-pixel kinks at the cupid's bow from
   // the blocks alone, which an exact check marked failed; a folded eye or mouth crosses deeper.
   double contour_tolerance_iod = 0.02;
-  // 2: each periodic fit (refit_every) runs on a second thread while the blocks track the same
-  // frame (the fit starts from the previous frame's points, so it needs nothing of theirs);
-  // 1: one after the other on the caller's thread. The track is the same either way.
+  // 2: each periodic fit (refit_every) is started on a second thread while the blocks track the
+  // same frame, from the last points moved with the eye corners, and kept when its face box is
+  // the blocks' one (else redone after them: TrackVideoStats::refits_redone); 1: one after the
+  // other on the caller's thread. The track is the same either way.
   int threads = 2;
+  // A fit started from the predicted points is kept when each edge of its face box is within
+  // this many IOD of the box from the blocks' points (0: only the same whole-pixel box). 0.03:
+  // annotated slice 1.164 % (141 of 999 fits redone), cap12 0.93 % / worst 2.57 % vs dlib per
+  // frame (738 of 1293 redone), lp_d14 0.69 % / 3.01 % (192 of 518); 0.05: 1.162 % (40), cap12
+  // worst frame 6.43 % (385), lp_d14 0.69 % (92); 0 (exact): 1.164 % but 954 of 999 redone; the
+  // predicted box always: lp_d14 worst frame 10.4 %.
+  double fit_box_tolerance_iod = 0.03;
   int64_t max_frames = -1;  // stop after this many frames (-1: whole source)
   void Check() const;       // throws expcap::Error naming the bad field
 };
@@ -62,6 +70,9 @@ struct TrackVideoStats {
   int64_t segment_lost = 0;    // frames the segmentation declared lost
   int64_t refits = 0;          // refitter calls
   int64_t refits_on_drop = 0;  // frames whose confidence drop asked for a fit
+  // Periodic fits started from the predicted points whose face box differed from the blocks'
+  // (options.threads): redone from the blocks' points, after them (of `refits`).
+  int64_t refits_redone = 0;
   // Contour check on every tracked frame (landmarks/shape_checks.h: a part contour crossing
   // itself or another part is a shape no face has): frames whose shape crossed, of them those
   // repaired (written with the fit's points, or the blocks' when the fit crossed), and those
@@ -78,7 +89,9 @@ struct TrackVideoStats {
 // FaceLandmarkDetector::DetectLargest), kept abstract so the tracker does not depend on it.
 using Redetector = std::function<std::optional<landmarks::Shape>(const cv::Mat& bgr)>;
 // Fits the face's 59 points in a frame given the current estimate (normally dlib's shape predictor
-// in DlibBoxFromShape(current)), or nullopt. With TrackVideoOptions::threads = 2 it is called on
+// in DlibBoxFromShape(current)), or nullopt. It must depend on `current` only through
+// DlibBoxFromShape(current): the tracker reuses a fit started from a predicted shape when that
+// box is the same. With TrackVideoOptions::threads = 2 it is called on
 // a second thread while the block tracker runs (never concurrently with itself or the
 // Redetector): it must not share unsynchronised state with the observer or the progress callback.
 using Refitter = std::function<std::optional<landmarks::Shape>(const cv::Mat& bgr,
