@@ -98,8 +98,12 @@ MouthPopulation PopulationAt(const MouthPopulationTable& table, double shape, do
   Require(std::isfinite(shape) && std::isfinite(arrangement), "mouth population: intensity not finite");
   Require(!table.entries.empty() && table.entries.size() == table.shape.size() * table.arrangement.size(),
           "mouth population: the table is empty or malformed");
-  const auto [i, u] = Cell(table.shape, shape);
-  const auto [j, v] = Cell(table.arrangement, arrangement);
+  // Plain variables, not structured bindings: the lambda below captures them, which clang 14
+  // (the fuzz build's compiler) does not allow for bindings.
+  const auto shape_cell = Cell(table.shape, shape);
+  const auto arrangement_cell = Cell(table.arrangement, arrangement);
+  const size_t i = shape_cell.first, j = arrangement_cell.first;
+  const double u = shape_cell.second, v = arrangement_cell.second;
   const size_t i1 = std::min(i + 1, table.shape.size() - 1), j1 = std::min(j + 1, table.arrangement.size() - 1);
   auto mix = [&](double MouthPopulation::*field) {
     return (1 - u) * (1 - v) * table.At(i, j).*field + (1 - u) * v * table.At(i, j1).*field +
