@@ -4,12 +4,15 @@
 // documented, and the merge adjustment leaves a sound face.
 #include "expcap/caricature/caricature.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
 
 #include "expcap/base/error.h"
+#include "expcap/caricature/constraints.h"
+#include "expcap/caricature/eigenspace.h"
 #include "expcap/caricature/face_model.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/samples/synthetic.h"
@@ -264,6 +267,39 @@ TEST_F(CaricatureTest, DefaultCaricatureIsClearlyExaggeratedAndSound) {
     EXPECT_TRUE(CheckConstraints(c.in_image).empty());
     // Clearly exaggerated: some point moved by at least 3 % of the IOD.
     EXPECT_GT(MaxDistanceIod(c.in_canonical, c.input_in_canonical), 0.03);
+  }
+}
+
+// Face-frame y (towards the chin, IOD units) of point i.
+double FaceY(const lm::Shape& s, int i) { return FaceFrame::Of(s).ToFace(s[i]).y(); }
+
+TEST(CaricatureLips, ThinLipsExaggeratedAreNotDrawnSwapped) {
+  // The generator's mean face with a large mouth with thin lips (1.35 along the corner line, 0.6
+  // across it, about the mouth centre): the shipped
+  // eigenspace at the command's defaults (2.5, 2) exaggerates the thinness past zero, which turns
+  // the mouth contour inside out without any crossing (session 4 found it drawn so). The
+  // upper_below_lower constraint sees it in the merge and the adjustment keeps the lips apart.
+  lm::Shape face = samples::MeanNeutralShape() * 100.0;
+  const Eigen::Vector2d a = face[47], b = face[53];
+  const Eigen::Vector2d along = (b - a).normalized(), across(-along.y(), along.x());
+  const Eigen::Vector2d centre = 0.5 * (a + b);
+  for (int k = 47; k <= 58; ++k) {
+    const Eigen::Vector2d d = face[k] - centre;
+    face[k] = centre + 1.35 * d.dot(along) * along + 0.6 * d.dot(across) * across;
+  }
+  ASSERT_TRUE(CheckConstraints(face).empty());
+  const Caricature c = MakeCaricature(face, DefaultEigenspace());
+  // The case is exercised: the merge has the lips swapped.
+  const auto merged = CheckConstraints(c.merged_in_canonical);
+  EXPECT_TRUE(std::any_of(merged.begin(), merged.end(), [](const Violation& v) {
+    return v.kind == ConstraintKind::kUpperBelowLower && v.part_a == lm::Part::kMouth;
+  })) << "the merge no longer swaps the lips: pick a thinner mouth";
+  ASSERT_TRUE(c.adjustment.ok());
+  EXPECT_TRUE(CheckConstraints(c.in_image).empty());
+  // Independently of the check: each lower-lip point below the upper-lip point above it.
+  for (const auto& [upper, lower] : {std::pair{48, 58}, {49, 57}, {50, 56}, {51, 55}, {52, 54}}) {
+    EXPECT_GT(FaceY(c.in_image, lower) - FaceY(c.in_image, upper), 0.0)
+        << "points " << upper << " and " << lower;
   }
 }
 
