@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <mutex>
 
@@ -114,7 +115,14 @@ MouthPopulation PopulationAt(const MouthPopulationTable& table, double shape, do
   p.width_std = mix(&MouthPopulation::width_std);
   p.thickness_mean = mix(&MouthPopulation::thickness_mean);
   p.thickness_std = mix(&MouthPopulation::thickness_std);
-  p.count = std::min({table.At(i, j).count, table.At(i, j1).count, table.At(i1, j).count, table.At(i1, j1).count});
+  // The smallest count among the corners that carry weight (at a grid point, that entry's own:
+  // Cell puts the last grid value at the upper end of the last cell, u or v = 1).
+  p.count = std::numeric_limits<decltype(p.count)>::max();
+  const double weights[4] = {(1 - u) * (1 - v), (1 - u) * v, u * (1 - v), u * v};
+  const size_t rows[4] = {i, i, i1, i1}, cols[4] = {j, j1, j, j1};
+  for (int c = 0; c < 4; ++c) {
+    if (weights[c] > 0) p.count = std::min(p.count, table.At(rows[c], cols[c]).count);
+  }
   const double s = std::clamp(shape, table.shape.front(), table.shape.back());
   const double a = std::clamp(arrangement, table.arrangement.front(), table.arrangement.back());
   const bool between = (u > 0 && u < 1) || (v > 0 && v < 1);

@@ -56,6 +56,8 @@ TEST(MouthPopulationTable, InterpolationIsExactOnTheGridAndBilinearBetween) {
       EXPECT_DOUBLE_EQ(p.width_std, t.At(i, j).width_std);
       EXPECT_DOUBLE_EQ(p.thickness_mean, t.At(i, j).thickness_mean);
       EXPECT_DOUBLE_EQ(p.thickness_std, t.At(i, j).thickness_std);
+      // Its own count, also on the last grid values (the upper end of the last cell).
+      EXPECT_EQ(p.count, t.At(i, j).count) << t.shape[i] << " " << t.arrangement[j];
     }
   }
   // Between them, unequal shape and arrangement intensities included: the bilinear function.
