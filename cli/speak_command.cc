@@ -7,8 +7,6 @@
 // constraints (caricature/constraints.h), sequenced from the text and timed by the synthesised
 // audio (5.2), drawn into an MP4 with the sound.
 #include <cstdio>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -16,6 +14,7 @@
 #include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/error.h"
+#include "expcap/base/text_file.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/speech/population.h"
 #include "expcap/speech/speak.h"
@@ -39,14 +38,6 @@ std::array<double, 3> Weights(const std::vector<double>& given, const std::array
   if (given.empty()) return fallback;
   Require(given.size() == 3, option + ": expected three weights SMALL,MEDIUM,LARGE");
   return {given[0], given[1], given[2]};
-}
-
-std::string ReadTextFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  Require(in.good(), "--text-file " + path + ": cannot open");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 // 5.1 builds the shapes from FACE's mouth as closed and relaxed: an open one is said in one line.
@@ -104,7 +95,14 @@ void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
   mo.Check();
   const CaricatureMaker maker(args.caricature);
   const caricature::CaricatureOptions& co = maker.options();
-  const std::string text = args.text_file.empty() ? args.text : ReadTextFile(args.text_file);
+  std::string text = args.text;
+  if (!args.text_file.empty()) {
+    try {
+      text = ReadFileText(args.text_file, "a text file");
+    } catch (const Error& e) {
+      throw Error(std::string("--text-file ") + e.what());
+    }
+  }
 
   const FaceInput input = ReadOneFace(args.face, args.frame >= 0 ? std::optional<int64_t>(args.frame) : std::nullopt);
   const caricature::Caricature c = maker.Make(input.shape_in_image).caricature;

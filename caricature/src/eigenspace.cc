@@ -1,13 +1,12 @@
 #include "expcap/caricature/eigenspace.h"
 
 #include <cmath>
-#include <fstream>
 #include <mutex>
-#include <sstream>
 
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/data_path.h"
 #include "expcap/base/error.h"
+#include "expcap/base/text_file.h"
 #include "expcap/caricature/face_model.h"
 #include "expcap/normalize/canonical.h"
 
@@ -225,17 +224,8 @@ void SaveEigenspace(const Eigenspace& space, const std::filesystem::path& path, 
 }
 
 Eigenspace LoadEigenspace(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  Require(static_cast<bool>(in), path.string() + ": cannot open eigenspace file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(path.string() + ": not valid JSON (" + std::string(e.what()) + ")");
-  }
-  return EigenspaceFromJson(j, path.string());
+  const std::string text = ReadFileText(path, "an eigenspace file", "expcap eigenspace build writes one");
+  return EigenspaceFromJson(ParseJsonText(text, path.string()), path.string());
 }
 
 const Eigenspace& DefaultEigenspace() {
