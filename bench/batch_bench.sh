@@ -17,6 +17,13 @@ work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 
 now() { date +%s.%N; }
+# CPU seconds (user + sys) of all finished child processes of this shell so far, into $CPU (bash
+# `times`, called in this shell: a subshell's children are not this shell's).
+cpu() {
+  times > "$work/times"
+  CPU=$(awk 'NR == 2 {t = 0; for (i = 1; i <= 2; ++i) {split($i, a, /[ms]/); t += a[1] * 60 + a[2]}
+                      print t}' "$work/times")
+}
 # "onset:offset" source frames of the segment with the largest peak in `expcap segment --json`.
 strongest_segment() {
   awk -F': ' '/"onset_frame"/ {on=$2+0} /"offset_frame"/ {off=$2+0}
@@ -31,7 +38,9 @@ done
 echo "batch bench: ${#clips[@]} clips from $videos, $(nproc) cores"
 
 # The single runs, one clip after the other.
+echo "  load: $(uptime | sed 's/.*load average/load average/')"
 sum=0
+cpu; c0=$CPU
 mkdir -p "$work/single"
 for v in "${clips[@]}"; do
   name=$(basename "$v" .mp4)
@@ -51,14 +60,19 @@ for v in "${clips[@]}"; do
   sum=$(awk -v a="$sum" -v b="$t" 'BEGIN {print a + b}')
   printf "  single %-14s %7.2f s  %s\n" "$name" "$t" "$status"
 done
-printf "  sum of single runs      %7.2f s\n" "$sum"
+cpu; sum_cpu=$(awk -v a="$CPU" -v b="$c0" 'BEGIN {print a - b}')
+printf "  sum of single runs      %7.2f s  CPU %.2f s\n" "$sum" "$sum_cpu"
 
 for jobs in ${BENCH_JOBS:-2 1}; do
   s=$(now)
+  cpu; c0=$CPU
   "$expcap" -q batch "$work/manifest.csv" --db "$work/batch$jobs.sqlite" -o "$work/out$jobs" \
     --jobs "$jobs" > "$work/batch$jobs.txt" 2>&1 || true
   e=$(now)
   t=$(awk -v a="$s" -v b="$e" 'BEGIN {print b - a}')
-  printf "  batch --jobs %d          %7.2f s  (%s)  ratio to the sum %.2f\n" "$jobs" "$t" \
-    "$(head -1 "$work/batch$jobs.txt" | sed 's/; summary.*//')" "$(awk -v a="$t" -v b="$sum" 'BEGIN {print a / b}')"
+  cpu; c=$(awk -v a="$CPU" -v b="$c0" 'BEGIN {print a - b}')
+  printf "  batch --jobs %d          %7.2f s  CPU %.2f s  (%s)  ratio to the sum: wall %.2f, CPU %.2f\n" \
+    "$jobs" "$t" "$c" "$(head -1 "$work/batch$jobs.txt" | sed 's/; summary.*//')" \
+    "$(awk -v a="$t" -v b="$sum" 'BEGIN {print a / b}')" "$(awk -v a="$c" -v b="$sum_cpu" 'BEGIN {print a / b}')"
 done
+echo "  load: $(uptime | sed 's/.*load average/load average/')"

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "cli_util.h"
 #include "commands.h"
@@ -70,6 +71,15 @@ void RunBatchCommand(const BatchArgs& a, const GlobalFlags& flags) {
   }
 }
 
+// A step of a batch item, in the worker process: the command line as main() would get it.
+int RunCommandLine(const std::vector<std::string>& argv) {
+  std::vector<std::string> copy = argv;
+  std::vector<char*> args;
+  for (std::string& a : copy) args.push_back(a.data());
+  args.push_back(nullptr);
+  return Main(static_cast<int>(copy.size()), args.data());
+}
+
 }  // namespace
 
 void RegisterBatch(CLI::App& app, const GlobalFlags& flags) {
@@ -93,6 +103,12 @@ void RegisterBatch(CLI::App& app, const GlobalFlags& flags) {
   cmd->add_flag("--no-autorotate", args->no_autorotate,
                 "Read the videos as stored, without applying their display rotation");
   cmd->callback([args, &flags] { RunBatchCommand(*args, flags); });
+
+  // Internal, not a user command (hidden from --help; batch/README.md): the worker processes
+  // `expcap batch` starts, which take items over the socket on their stdin.
+  CLI::App* worker = app.add_subcommand("batch-worker", "Internal: a worker of expcap batch");
+  worker->group("");
+  worker->callback([] { batch::RunWorker(RunCommandLine); });
 }
 
 }  // namespace expcap::cli

@@ -13,6 +13,10 @@ struct GlobalFlags {
   int threads = 0;
 };
 
+// The whole program (main() calls it): parses argv, runs the subcommand, prints a failure as one
+// line; returns the exit code. Re-entrant: `expcap batch`'s workers run each step through it.
+int Main(int argc, char** argv);
+
 void RegisterProbe(CLI::App& app, const GlobalFlags& flags);
 void RegisterCompare(CLI::App& app, const GlobalFlags& flags);
 void RegisterSynth(CLI::App& app, const GlobalFlags& flags);

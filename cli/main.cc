@@ -21,7 +21,7 @@ void PrintError(const std::string& message) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int expcap::cli::Main(int argc, char** argv) {
   // Named here, so that usage lines say "expcap", not the path the program was started by.
   CLI::App app{"expcap " EXPCAP_VERSION
                    ": capture facial expressions from recorded video and put them onto caricatures",
@@ -107,3 +107,5 @@ int main(int argc, char** argv) {
   }
   return 0;
 }
+
+int main(int argc, char** argv) { return expcap::cli::Main(argc, argv); }

@@ -5,6 +5,8 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <functional>
+#include <memory>
 #include <mutex>
 #include <sstream>
 #include <system_error>
@@ -21,6 +23,7 @@
 #include "expcap/landmarks/formats.h"
 #include "expcap/library/library.h"
 #include "expcap/viz/draw_shape.h"
+#include "item_json.h"
 #include "process.h"
 
 namespace expcap::batch {
@@ -32,14 +35,22 @@ void BatchOptions::Check() const {
   Require(!db.empty(), "batch: --db is required");
   Require(!out.empty(), "batch: -o/--output folder is required");
   Require(jobs >= 0 && jobs <= 256, "batch: --jobs must be 0..256, got " + std::to_string(jobs));
-  Require(threads_per_item >= 0 && threads_per_item <= 64,
+  Require(threads_per_item >= 0 && threads_per_item <= 1024,
           "batch: threads per item must be 0..64, got " + std::to_string(threads_per_item));
 }
 
-int BatchOptions::EffectiveJobs() const {
-  if (jobs > 0) return jobs;
+namespace {
+int Cores() {
   const unsigned cores = std::thread::hardware_concurrency();
   return cores == 0 ? 1 : static_cast<int>(cores);
+}
+}  // namespace
+
+int BatchOptions::EffectiveJobs() const { return jobs > 0 ? jobs : Cores(); }
+
+int BatchOptions::EffectiveThreads(int running_jobs) const {
+  if (threads_per_item > 0) return threads_per_item;
+  return std::max(1, Cores() / std::max(1, running_jobs));
 }
 
 const char* ItemStatusName(ItemStatus s) {
@@ -110,10 +121,18 @@ ItemPaths PathsOf(const ManifestItem& item, const BatchOptions& o) {
   return p;
 }
 
+// The steps of one item, run inside a worker process (RunWorker): every command in this process
+// through `run_command` (the CLI's own entry point), `step_started` told each step's name before
+// it starts (so that the batch can name the step a crash happened in).
 class ItemRunner {
  public:
-  ItemRunner(const ManifestItem& item, const BatchOptions& options)
-      : item_(item), o_(options), p_(PathsOf(item, options)) {}
+  ItemRunner(const ManifestItem& item, const BatchOptions& options, const CommandFn& run_command,
+             std::function<void(const std::string&)> step_started)
+      : item_(item),
+        o_(options),
+        p_(PathsOf(item, options)),
+        run_command_(run_command),
+        step_started_(std::move(step_started)) {}
 
   ItemResult Run() {
     r_.item = item_;
@@ -138,6 +157,12 @@ class ItemRunner {
   }
 
  private:
+  // `name` is the step running from now on: the one a failure (or a crash) is recorded under.
+  void Begin(const std::string& name) {
+    r_.failed_step = name;
+    if (step_started_) step_started_(name);
+  }
+
   void RunSteps() {
     std::error_code ec;
     Require(fs::exists(item_.video, ec),
@@ -222,24 +247,22 @@ class ItemRunner {
             subcommand};
   }
 
-  // Runs one step; its stdout goes to `stdout_path` (the log when empty), its stderr to the log.
+  // Runs one step (the expcap command line `argv`, in this process); its stdout goes to
+  // `stdout_path` (the log when empty), its stderr to the log.
   void Step(const std::string& name, const std::vector<std::string>& argv,
             const fs::path& stdout_path = {}) {
-    r_.failed_step = name;
+    Begin(name);
     {
       std::ofstream log(p_.log, std::ios::app);
       log << "$";
       for (const auto& a : argv) log << " " << a;
       log << "\n";
     }
-    const ProcessResult pr = RunProcess(argv, stdout_path, p_.log);
-    if (!pr.ok()) {
+    const int code = RunRedirected([&] { return run_command_(argv); }, stdout_path, p_.log);
+    if (code != 0) {
       std::string message = LastErrorLine(p_.log);
-      if (pr.signal != 0) {
-        message = name + " was killed by signal " + std::to_string(pr.signal) +
-                  (message.empty() ? "" : " (" + message + ")");
-      } else if (message.empty()) {
-        message = name + " failed with exit code " + std::to_string(pr.exit_code) + " (see " +
+      if (message.empty()) {
+        message = name + " failed with exit code " + std::to_string(code) + " (see " +
                   p_.log.string() + ")";
       }
       throw StepError(name, message);
@@ -331,7 +354,7 @@ class ItemRunner {
 
   // "A frame of its overlay" for the summary page: the apex frame with the tracked points.
   void Thumbnail() {
-    r_.failed_step = "thumbnail";
+    Begin("thumbnail");
     const landmarks::ShapeSequence track = landmarks::ReadSequenceJson(p_.track_json);
     const landmarks::FrameRecord* apex = nullptr;
     for (const auto& f : track.frames) {
@@ -395,7 +418,7 @@ class ItemRunner {
   }
 
   void AddToLibrary() {
-    r_.failed_step = "add";
+    Begin("add");
     const std::string motion_sha = Sha256FileHex(p_.motion);
     r_.entry_id = FindEntry(motion_sha);
     if (r_.entry_id < 0) {
@@ -420,8 +443,53 @@ class ItemRunner {
   const ManifestItem& item_;
   const BatchOptions& o_;
   ItemPaths p_;
+  const CommandFn& run_command_;
+  std::function<void(const std::string&)> step_started_;
   ItemResult r_;
 };
+
+// One item in the worker `child` (started when null; reset when it died): the request out, the
+// step names and the result back. A worker that ends without a result crashed or was killed
+// during the last step it named: the item is recorded as failed there, and the next item gets a
+// new worker.
+ItemResult RunInWorker(const ManifestItem& item, const BatchOptions& o,
+                       std::unique_ptr<ChildProcess>* child) {
+  const auto start = std::chrono::steady_clock::now();
+  if (!*child) {
+    *child = std::make_unique<ChildProcess>(std::vector<std::string>{
+        o.program.string(), "--threads", std::to_string(o.threads_per_item), "--quiet",
+        "batch-worker"});
+  }
+  std::string step = "prepare", line;
+  if ((*child)->SendLine(ItemRequestJson(item, o).dump())) {
+    while ((*child)->ReadLine(&line)) {
+      const json m = json::parse(line, nullptr, /*allow_exceptions=*/false);
+      if (m.is_object() && m.contains("step") && m["step"].is_string()) {
+        step = m["step"].get<std::string>();
+      } else if (m.is_object() && m.contains("result")) {
+        return ItemResultFromJson(m["result"], item);
+      }
+    }
+  }
+  const ProcessResult pr = (*child)->Wait();
+  child->reset();
+  const ItemPaths p = PathsOf(item, o);
+  ItemResult r;
+  r.item = item;
+  r.status = ItemStatus::kFailed;
+  r.failed_step = step;
+  r.log = Relative(p.log, fs::absolute(o.out));
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const std::string last = LastErrorLine(p.log);
+  if (pr.signal != 0) {
+    r.error = step + " was killed by signal " + std::to_string(pr.signal) +
+              (last.empty() ? "" : " (" + last + ")");
+  } else {
+    r.error = "the batch worker ended during " + step + " with exit code " +
+              std::to_string(pr.exit_code) + " (see " + p.log.string() + ")";
+  }
+  return r;
+}
 
 // Estimated work of an item, for scheduling only: frames x sqrt(pixels), from the container's
 // header (a tracked frame costs about the same whatever the size, decoding grows with the pixels;
@@ -477,19 +545,34 @@ BatchSummary RunBatch(const std::vector<ManifestItem>& items, const BatchOptions
   summary.shard = shard;
   summary.items.resize(items.size());
 
+  // Every step of an item gets cores / jobs threads: 1 when the cores are shared out, more when
+  // fewer items than cores run at a time (one item alone: the tracker's decoding ahead and its
+  // second lane, as a single run).
+  BatchOptions o = options;
+  o.threads_per_item = options.EffectiveThreads(summary.jobs);
+  summary.threads_per_item = o.threads_per_item;
   const std::vector<size_t> order = ScheduleOrder(items, summary.jobs);
   std::atomic<size_t> next{0};
   std::atomic<int64_t> finished{0};
   std::mutex progress_mutex;
   ReportProgress(progress, 0, static_cast<int64_t>(items.size()));
   const auto worker = [&] {
+    std::unique_ptr<ChildProcess> child;  // this worker's process, kept from item to item
     for (size_t k = next++; k < order.size(); k = next++) {
       const size_t i = order[k];
-      summary.items[i] = ItemRunner(items[i], options).Run();
+      try {
+        summary.items[i] = RunInWorker(items[i], o, &child);
+      } catch (const std::exception& e) {  // the worker could not be started
+        summary.items[i].item = items[i];
+        summary.items[i].status = ItemStatus::kFailed;
+        summary.items[i].failed_step = "prepare";
+        summary.items[i].error = e.what();
+      }
       const int64_t done = ++finished;
       std::lock_guard<std::mutex> lock(progress_mutex);
       ReportProgress(progress, done, static_cast<int64_t>(items.size()));
     }
+    if (child) child->Wait();
   };
   std::vector<std::thread> threads;
   for (int j = 1; j < summary.jobs; ++j) threads.emplace_back(worker);
@@ -507,6 +590,23 @@ BatchSummary RunBatch(const std::vector<ManifestItem>& items, const BatchOptions
   WriteSummaryJson(summary, options.out / ("summary" + suffix + ".json"));
   WriteSummaryHtml(summary, options.out / ("summary" + suffix + ".html"));
   return summary;
+}
+
+int RunWorker(const CommandFn& run_command) {
+  ParentChannel channel;
+  std::string line;
+  while (channel.ReadLine(&line)) {
+    // From this program's own batch: a malformed request is a bug, and throws.
+    const json request = json::parse(line);
+    const ManifestItem item = ItemFromRequestJson(request);
+    const BatchOptions o = OptionsFromRequestJson(request);
+    const auto step_started = [&channel](const std::string& step) {
+      channel.SendLine(json{{"step", step}}.dump());
+    };
+    const ItemResult r = ItemRunner(item, o, run_command, step_started).Run();
+    if (!channel.SendLine(json{{"result", ItemResultJson(r)}}.dump())) break;
+  }
+  return 0;
 }
 
 }  // namespace expcap::batch

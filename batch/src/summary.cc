@@ -9,6 +9,7 @@
 
 #include "expcap/base/atomic_file.h"
 #include "expcap/batch/batch.h"
+#include "item_json.h"
 
 namespace expcap::batch {
 namespace {
@@ -62,34 +63,11 @@ void WriteSummaryJson(const BatchSummary& s, const std::filesystem::path& path) 
   j["skipped"] = s.skipped;
   j["failed"] = s.failed;
   j["jobs"] = s.jobs;
+  j["threads_per_item"] = s.threads_per_item;
   j["shard"] = std::to_string(s.shard.index) + "/" + std::to_string(s.shard.count);
   j["seconds"] = s.seconds;
   j["items"] = json::array();
-  for (const ItemResult& r : s.items) {
-    json i;
-    i["line"] = r.item.line;
-    i["video"] = r.item.video.string();
-    i["person"] = r.item.person;
-    i["expression"] = r.item.expression;
-    i["status"] = ItemStatusName(r.status);
-    i["error"] = r.error;
-    i["failed_step"] = r.failed_step;
-    i["steps_run"] = r.steps_run;
-    i["key"] = r.key;
-    i["frames"] = r.frames;
-    i["valid_fraction"] = r.valid_fraction;
-    i["mean_confidence"] = r.mean_confidence;
-    i["segment"] = r.segment ? json::array({r.segment->first, r.segment->second}) : json();
-    i["apex_frame"] = r.apex_frame;
-    i["entry_id"] = r.entry_id;
-    i["seconds"] = r.seconds;
-    i["original_seconds"] = r.original_seconds;
-    i["outputs"] = {{"track_json", r.track_json}, {"track_csv", r.track_csv},
-                    {"motion", r.motion},         {"segments", r.segments_json},
-                    {"plot", r.plot},             {"apex_frame", r.thumbnail},
-                    {"overlay", r.overlay},       {"log", r.log}};
-    j["items"].push_back(std::move(i));
-  }
+  for (const ItemResult& r : s.items) j["items"].push_back(ItemResultJson(r));
   WriteFileAtomically(path, j.dump(2) + "\n");
 }
 

@@ -249,6 +249,48 @@ TEST_F(BatchCli, KilledMidwayAndRestartedLosesNothing) {
   EXPECT_EQ(library::Library(db, {}).IntegrityCheck(), "ok");
 }
 
+// A crash inside an item (here: its worker process killed with SIGSEGV from outside while it
+// runs the first item) costs that item only: it is recorded as failed in the step it was in, with
+// the signal, a new worker does the rest, and a second run redoes just that item, ending with what
+// an uninterrupted run gives.
+TEST_F(BatchCli, AWorkerThatCrashesCostsOneItem) {
+  const fs::path reference = Dir() / "crash-ref.sqlite";
+  ASSERT_EQ(RunCommand(Expcap() + " batch " + Q(Dir() / "good.csv") + " --db " + Q(reference) +
+                       " -o " + Q(Dir() / "crash-ref") + " --jobs 1")
+                .exit_code,
+            0);
+  const fs::path out = Dir() / "crash", db = Dir() / "crash.sqlite";
+  const std::string cmd = Expcap() + " batch " + Q(Dir() / "good.csv") + " --db " + Q(db) +
+                          " -o " + Q(out) + " --jobs 1";
+  // The first item's log appears when its first step starts; the batch's only child then is the
+  // worker running it.
+  const auto crashed = RunCommand(cmd + " > /dev/null 2>&1 & p=$!; i=0; while [ ! -e " +
+                                  Q(out / "p0/happiness/c0.log") +
+                                  " ] && [ $i -lt 600 ]; do sleep 0.02; i=$((i+1)); done; "
+                                  "kill -SEGV $(ps -o pid= --ppid $p); wait $p; echo $?");
+  EXPECT_EQ(crashed.out, "1\n") << "the batch should end normally, with one item failed";
+  const auto s = ReadJson(out / "summary.json");
+  EXPECT_EQ(s.at("failed").get<int>(), 1);
+  EXPECT_EQ(s.at("done").get<int>(), 2);
+  int failed_with_signal = 0;
+  for (const auto& item : s.at("items")) {
+    if (item.at("status") != "failed") continue;
+    const std::string error = item.at("error").get<std::string>();
+    EXPECT_NE(error.find("was killed by signal 11"), std::string::npos) << error;
+    EXPECT_EQ(error.rfind(item.at("failed_step").get<std::string>(), 0), 0u) << item.dump();
+    failed_with_signal += error.find("signal 11") != std::string::npos;
+  }
+  EXPECT_EQ(failed_with_signal, 1);
+
+  const auto again = RunCommand(cmd);
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  const auto s2 = ReadJson(out / "summary.json");
+  EXPECT_EQ(s2.at("done").get<int>(), 1);
+  EXPECT_EQ(s2.at("skipped").get<int>(), 2);
+  EXPECT_EQ(Contents(db), Contents(reference));
+  EXPECT_EQ(library::Library(db, {}).IntegrityCheck(), "ok");
+}
+
 TEST_F(BatchCli, TwoShardsThroughGnuParallelMergeToTheSingleRun) {
   if (RunCommand("parallel --version").exit_code != 0) GTEST_SKIP() << "GNU parallel not installed";
   const fs::path single = Dir() / "whole.sqlite";

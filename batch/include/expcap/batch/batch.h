@@ -2,11 +2,15 @@
 // manifest row, track the 59 points (6.1), normalise (6.2 step 1), find the expression segment
 // and add it to the library, with the outputs of each step under OUT/<person>/<expression>/.
 //
-// How the work runs: `jobs` items at a time, each step of an item a child process of the expcap
-// program itself (`expcap --threads 1 -q track ...`, `normalize`, `segment`, `library add`), so
-// that an item gives exactly what the same commands typed by hand give, a crash or an abort inside
-// a decoder or dlib costs one item instead of the batch, and each item is single-threaded (jobs x
-// 1 thread on jobs cores). See batch/README.md for the reasoning and the measured speed-up.
+// How the work runs: `jobs` worker processes of the expcap program itself (`expcap --threads T -q
+// batch-worker`, an internal command), each taking one item at a time and running its steps as
+// the very command lines a user types (`track ...`, `normalize`, `segment`, `library add`) through
+// the CLI's own entry point inside the worker: an item gives exactly what the same commands typed
+// by hand give, a crash or an abort inside a decoder or dlib costs one item (the worker dies, the
+// item is recorded as failed in the step it was running, a new worker takes the next item), and
+// the program starts and the tracker's models load once per worker, not once per step. Each
+// item's steps get cores / jobs threads (1 when the cores are shared out). See batch/README.md for
+// the reasoning and the measured speed-up.
 //
 // Resumption: an item's key is the SHA-256 of its settings (manifest row, batch options, expcap
 // version) and of its inputs' content (video, init file). A finished item leaves
@@ -18,6 +22,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <utility>
@@ -36,9 +41,11 @@ struct BatchOptions {
   int jobs = 0;                   // items at a time; 0 = the number of cores
   bool overlay = false;           // also write OUT/<stem>.overlay.mp4
   bool autorotate = true;         // apply display-matrix rotations (capture/video_reader.h)
-  int threads_per_item = 1;       // --threads given to every step
+  int threads_per_item = 0;       // --threads given to every step; 0 = cores / running jobs
   void Check() const;             // throws expcap::Error naming the bad field
   int EffectiveJobs() const;      // jobs, or the core count when 0
+  // threads_per_item, or when 0: the cores shared out among `running_jobs` (at least 1).
+  int EffectiveThreads(int running_jobs) const;
 };
 
 enum class ItemStatus { kDone, kSkipped, kFailed };
@@ -69,6 +76,7 @@ struct BatchSummary {
   int done = 0, skipped = 0, failed = 0;
   double seconds = 0.0;  // wall time of the whole batch
   int jobs = 1;
+  int threads_per_item = 1;  // --threads of every step
   Shard shard;
   bool AnyFailed() const { return failed > 0; }
 };
@@ -86,6 +94,18 @@ std::vector<size_t> ScheduleOrder(const std::vector<ManifestItem>& items, int jo
 // writable).
 BatchSummary RunBatch(const std::vector<ManifestItem>& items, const BatchOptions& options,
                       const Shard& shard = {}, ProgressFn progress = {});
+
+// Runs one expcap command line in this process (argv[0] the program, then the global flags, the
+// subcommand and its arguments, as main() gets them) and returns its exit code; errors are
+// printed as the program prints them. The CLI gives its own entry point.
+using CommandFn = std::function<int(const std::vector<std::string>& argv)>;
+
+// The body of the internal `expcap batch-worker` that RunBatch starts `jobs` of: takes items from
+// the batch (over the socket that is its stdin) one after the other until the batch closes it,
+// runs each item's steps through `run_command` in this process and sends back each step's name
+// as it starts and the item's result. Returns 0 at the end of the requests; throws expcap::Error
+// when not started by a batch.
+int RunWorker(const CommandFn& run_command);
 
 // The summary files (written by RunBatch; exposed for tests and tools). Atomic writes.
 void WriteSummaryJson(const BatchSummary& summary, const std::filesystem::path& path);
