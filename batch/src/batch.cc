@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <functional>
 #include <memory>
@@ -160,7 +161,17 @@ class ItemRunner {
   // `name` is the step running from now on: the one a failure (or a crash) is recorded under.
   void Begin(const std::string& name) {
     r_.failed_step = name;
+    step_start_ = std::chrono::steady_clock::now();
     if (step_started_) step_started_(name);
+  }
+
+  // The log's line after a step that went well: its wall time (where an item's time goes).
+  void LogStepTime(const std::string& name) const {
+    char line[128];
+    std::snprintf(line, sizeof(line), "# %s: %.2f s\n", name.c_str(),
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - step_start_)
+                      .count());
+    std::ofstream(p_.log, std::ios::app) << line;
   }
 
   void RunSteps() {
@@ -267,6 +278,7 @@ class ItemRunner {
       }
       throw StepError(name, message);
     }
+    LogStepTime(name);
     r_.steps_run.push_back(name);
     r_.failed_step.clear();
   }
@@ -385,6 +397,7 @@ class ItemRunner {
     Require(cv::imencode(".jpg", frame.bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 85}),
             "cannot encode the apex frame");
     WriteFileAtomically(p_.thumbnail, std::string(jpeg.begin(), jpeg.end()));
+    LogStepTime("thumbnail");
     r_.failed_step.clear();
   }
 
@@ -445,6 +458,7 @@ class ItemRunner {
   ItemPaths p_;
   const CommandFn& run_command_;
   std::function<void(const std::string&)> step_started_;
+  std::chrono::steady_clock::time_point step_start_ = std::chrono::steady_clock::now();
   ItemResult r_;
 };
 
