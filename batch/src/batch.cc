@@ -293,7 +293,8 @@ class ItemRunner {
     a.insert(a.end(), item_.tracker_options.begin(), item_.tracker_options.end());
     Step("track", a);
 
-    const landmarks::ShapeSequence track = landmarks::ReadSequenceJson(p_.track_json);
+    track_ = landmarks::ReadSequenceJson(p_.track_json);  // kept for the thumbnail
+    const landmarks::ShapeSequence& track = *track_;
     r_.frames = static_cast<int64_t>(track.frames.size());
     int64_t valid = 0;
     double confidence = 0.0;
@@ -367,7 +368,7 @@ class ItemRunner {
   // "A frame of its overlay" for the summary page: the apex frame with the tracked points.
   void Thumbnail() {
     Begin("thumbnail");
-    const landmarks::ShapeSequence track = landmarks::ReadSequenceJson(p_.track_json);
+    const landmarks::ShapeSequence& track = *track_;
     const landmarks::FrameRecord* apex = nullptr;
     for (const auto& f : track.frames) {
       if (f.frame_index == r_.apex_frame) apex = &f;
@@ -456,6 +457,7 @@ class ItemRunner {
   const ManifestItem& item_;
   const BatchOptions& o_;
   ItemPaths p_;
+  std::optional<landmarks::ShapeSequence> track_;  // the track, once read (Track())
   const CommandFn& run_command_;
   std::function<void(const std::string&)> step_started_;
   std::chrono::steady_clock::time_point step_start_ = std::chrono::steady_clock::now();
