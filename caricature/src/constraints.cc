@@ -231,13 +231,12 @@ std::vector<Instance> BuildInstances(const ConstraintOptions& o) {
     v.push_back({ConstraintKind::kEyeIntoNose, Part::kEyeRight, Part::kNose, Op::kCentreX,
                  Cat({b}, PartVector(Part::kEyeRight)), o.eye_nose_margin, -1, false});
   }
-  // Each closed part the right way up: upper lid above lower lid, upper lip above lower lip.
-  AddChainPair(&v, ConstraintKind::kUpperBelowLower, Part::kEyeLeft, Part::kEyeLeft,
-               kUpperLidLeft, kLowerLidLeft, o.lid_lip_margin, false);
-  AddChainPair(&v, ConstraintKind::kUpperBelowLower, Part::kEyeRight, Part::kEyeRight,
-               kUpperLidRight, kLowerLidRight, o.lid_lip_margin, false);
-  AddChainPair(&v, ConstraintKind::kUpperBelowLower, Part::kMouth, Part::kMouth, kUpperLip,
-               kLowerLip, o.lid_lip_margin, false);
+  // The mouth the right way up: the upper lip above the lower. (Not the eyes: squinting and
+  // blinking expressions and turned faces bring the lids together, a touch the self-crossing
+  // check already judges, and holding the lids apart there moved whole eyes, up to 0.5 IOD on
+  // anger at 1x over the 811 LFPW caricatures.)
+  AddChainPair(&v, ConstraintKind::kLipsSwapped, Part::kMouth, Part::kMouth, kUpperLip,
+               kLowerLip, o.lip_margin, false);
   // Inside the face outline: the mouth (5.1 b), the eyes and the nose.
   const std::vector<int> jaw = PartVector(Part::kJaw);
   for (Part part : {Part::kMouth, Part::kNose, Part::kEyeLeft, Part::kEyeRight}) {
@@ -260,7 +259,7 @@ const std::vector<Instance>& Instances(const ConstraintOptions& o) {
   thread_local std::vector<Cache> cache;
   const std::array<double, 8> key = {o.mouth_nose_margin, o.mouth_chin_margin, o.jaw_margin,
                                      o.brow_eye_margin,   o.eye_gap,           o.eye_nose_margin,
-                                     o.outline_margin,    o.lid_lip_margin};
+                                     o.outline_margin,    o.lip_margin};
   for (const Cache& c : cache) {
     if (c.key == key) return c.instances;
   }
@@ -511,7 +510,7 @@ std::string_view ConstraintName(ConstraintKind kind) {
     case ConstraintKind::kOutsideFace: return "outside_face";
     case ConstraintKind::kSelfCrossing: return "self_crossing";
     case ConstraintKind::kPartsCross: return "parts_cross";
-    case ConstraintKind::kUpperBelowLower: return "upper_below_lower";
+    case ConstraintKind::kLipsSwapped: return "lips_swapped";
   }
   return "unknown";
 }
@@ -521,7 +520,7 @@ void ConstraintOptions::Check() const {
       {"mouth_nose_margin", mouth_nose_margin}, {"mouth_chin_margin", mouth_chin_margin},
       {"jaw_margin", jaw_margin},               {"brow_eye_margin", brow_eye_margin},
       {"eye_gap", eye_gap},                     {"eye_nose_margin", eye_nose_margin},
-      {"outline_margin", outline_margin},       {"lid_lip_margin", lid_lip_margin}};
+      {"outline_margin", outline_margin},       {"lip_margin", lip_margin}};
   for (const auto& [name, value] : fields) {
     Require(std::isfinite(value) && value >= 0 && value <= 1,
             std::string("constraint margin ") + name + " must be in [0, 1] IOD");
@@ -607,7 +606,7 @@ std::array<double, kNumConstraintKinds> SmallestGaps(const Shape& shape) {
   const FacePoints q = ToFacePoints(shape, FaceFrame::Of(shape));
   ConstraintOptions zero;
   zero.mouth_nose_margin = zero.mouth_chin_margin = zero.jaw_margin = zero.brow_eye_margin =
-      zero.eye_gap = zero.eye_nose_margin = zero.outline_margin = zero.lid_lip_margin = 0;
+      zero.eye_gap = zero.eye_nose_margin = zero.outline_margin = zero.lip_margin = 0;
   const double top_y = TopY(q);
   for (const Instance& in : Instances(zero)) {
     double& g = gaps[static_cast<size_t>(in.kind)];

@@ -278,7 +278,7 @@ TEST(CaricatureLips, ThinLipsExaggeratedAreNotDrawnSwapped) {
   // across it, about the mouth centre): the shipped
   // eigenspace at the command's defaults (2.5, 2) exaggerates the thinness past zero, which turns
   // the mouth contour inside out without any crossing (session 4 found it drawn so). The
-  // upper_below_lower constraint sees it in the merge and the adjustment keeps the lips apart.
+  // lips_swapped constraint sees it in the merge and the adjustment keeps the lips apart.
   lm::Shape face = samples::MeanNeutralShape() * 100.0;
   const Eigen::Vector2d a = face[47], b = face[53];
   const Eigen::Vector2d along = (b - a).normalized(), across(-along.y(), along.x());
@@ -292,7 +292,7 @@ TEST(CaricatureLips, ThinLipsExaggeratedAreNotDrawnSwapped) {
   // The case is exercised: the merge has the lips swapped.
   const auto merged = CheckConstraints(c.merged_in_canonical);
   EXPECT_TRUE(std::any_of(merged.begin(), merged.end(), [](const Violation& v) {
-    return v.kind == ConstraintKind::kUpperBelowLower && v.part_a == lm::Part::kMouth;
+    return v.kind == ConstraintKind::kLipsSwapped && v.part_a == lm::Part::kMouth;
   })) << "the merge no longer swaps the lips: pick a thinner mouth";
   ASSERT_TRUE(c.adjustment.ok());
   EXPECT_TRUE(CheckConstraints(c.in_image).empty());

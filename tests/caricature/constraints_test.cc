@@ -149,11 +149,8 @@ std::vector<Case> ViolatingCases() {
   cases.push_back({"eye self-crossing", ConstraintKind::kSelfCrossing, 36, Moved(s, {36}, {0, 20})});
   // A thin lower lip raised above the upper lip (a thin lip exaggerated past zero thickness): the
   // mouth contour is turned inside out without crossing itself.
-  cases.push_back({"lips swapped", ConstraintKind::kUpperBelowLower, 56,
+  cases.push_back({"lips swapped", ConstraintKind::kLipsSwapped, 56,
                    Moved(s, {54, 55, 56, 57, 58}, {0, -32})});
-  // An eye's lower lid above its upper lid.
-  cases.push_back({"lids swapped", ConstraintKind::kUpperBelowLower, 45,
-                   Moved(s, {45, 46}, {0, -19})});
   // The brows' inner ends crossing over each other.
   cases.push_back({"brows cross", ConstraintKind::kPartsCross, 21,
                    Moved(s, {21}, {60, 0})});

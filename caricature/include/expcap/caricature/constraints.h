@@ -39,11 +39,11 @@
 //  - kSelfCrossing: a part's contour crosses itself (eyes and mouth closed, brows, jaw, nose open;
 //    landmarks/shape_checks.h, exact segment tests).
 //  - kPartsCross: the contours of two parts cross.
-//  - kUpperBelowLower: an eye's upper lid (35..38 / 41..44) or the mouth's upper lip (47..53) is
-//    not above its lower lid or lip by lid_lip_margin ("chain A above chain B", shared corners
-//    skipped). The contour is then turned inside out: a thin lip exaggerated past zero thickness
-//    is drawn with its lips swapped, a simple polygon of the wrong orientation that no crossing
-//    test sees.
+//  - kLipsSwapped: the upper lip (47..53) is not above the lower lip by lip_margin ("chain A
+//    above chain B", the corners skipped). The mouth is then turned inside out: a thin lip
+//    exaggerated past zero thickness is drawn with its lips swapped, a simple polygon of the wrong
+//    orientation that no crossing test sees. (The eyes' lids are not held apart: closed and
+//    squinting eyes bring them together, which kSelfCrossing judges.)
 // Measured on the 811 annotated LFPW training shapes: see caricature/README.md ("Constraints").
 #pragma once
 
@@ -71,12 +71,12 @@ enum class ConstraintKind {
   kOutsideFace,
   kSelfCrossing,
   kPartsCross,
-  kUpperBelowLower,
+  kLipsSwapped,
 };
 inline constexpr int kNumConstraintKinds = 11;
 // "non_finite", "mouth_into_nose", "mouth_into_chin", "lips_over_jaw", "brow_into_eye",
 // "eyes_overlap", "eye_into_nose", "outside_face", "self_crossing", "parts_cross",
-// "upper_below_lower".
+// "lips_swapped".
 std::string_view ConstraintName(ConstraintKind kind);
 
 // Margins, in IOD (fractions of the shape's own inter-ocular distance). Defaults: a little under
@@ -90,8 +90,8 @@ struct ConstraintOptions {
   double eye_gap = 0.15;
   double eye_nose_margin = 0.0;
   double outline_margin = 0.0;
-  // 0: a closed eye's lids, or closed lips, may touch (annotated closed eyes do) but not swap.
-  double lid_lip_margin = 0.0;
+  // 0: closed lips may touch but not swap.
+  double lip_margin = 0.0;
   void Check() const;  // throws expcap::Error unless every margin is finite and in [0, 1]
 };
 
