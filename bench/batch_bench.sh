@@ -4,7 +4,7 @@
 # segment, library add, at their default threads), measured in the same run (issue 11; goal: the
 # batch takes at most 0.6 of the sum). Also --jobs 1, to separate the parallel gain from the
 # per-item cost. Nothing is committed: everything goes to a temp dir.
-#   [BENCH_JOBS="2 1"] bench/batch_bench.sh [BUILD_DIR] [VIDEO_DIR]
+#   [BENCH_JOBS="2 1"] [BENCH_BASELINE=OTHER_EXPCAP] bench/batch_bench.sh [BUILD_DIR] [VIDEO_DIR]
 # VIDEO_DIR defaults to ../shared/data/videos (the 7 clips of shared/data/README.md).
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
@@ -63,16 +63,23 @@ done
 cpu; sum_cpu=$(awk -v a="$CPU" -v b="$c0" 'BEGIN {print a - b}')
 printf "  sum of single runs      %7.2f s  CPU %.2f s\n" "$sum" "$sum_cpu"
 
-for jobs in ${BENCH_JOBS:-2 1}; do
+# The batch at each --jobs; with BENCH_BASELINE=OTHER_EXPCAP also that program's batch (e.g. a build
+# of an earlier commit), for a before/after in the same run.
+run_batch() {  # label program jobs
+  local s e t c
   s=$(now)
   cpu; c0=$CPU
-  "$expcap" -q batch "$work/manifest.csv" --db "$work/batch$jobs.sqlite" -o "$work/out$jobs" \
-    --jobs "$jobs" > "$work/batch$jobs.txt" 2>&1 || true
+  "$2" -q batch "$work/manifest.csv" --db "$work/$1$3.sqlite" -o "$work/$1-out$3" \
+    --jobs "$3" > "$work/$1$3.txt" 2>&1 || true
   e=$(now)
   t=$(awk -v a="$s" -v b="$e" 'BEGIN {print b - a}')
   cpu; c=$(awk -v a="$CPU" -v b="$c0" 'BEGIN {print a - b}')
-  printf "  batch --jobs %d          %7.2f s  CPU %.2f s  (%s)  ratio to the sum: wall %.2f, CPU %.2f\n" \
-    "$jobs" "$t" "$c" "$(head -1 "$work/batch$jobs.txt" | sed 's/; summary.*//')" \
+  printf "  %-8s batch --jobs %d %7.2f s  CPU %.2f s  (%s)  ratio to the sum: wall %.2f, CPU %.2f\n" \
+    "$1" "$3" "$t" "$c" "$(head -1 "$work/$1$3.txt" | sed 's/; summary.*//')" \
     "$(awk -v a="$t" -v b="$sum" 'BEGIN {print a / b}')" "$(awk -v a="$c" -v b="$sum_cpu" 'BEGIN {print a / b}')"
+}
+for jobs in ${BENCH_JOBS:-2 1}; do
+  run_batch this "$expcap" "$jobs"
+  if [[ -n "${BENCH_BASELINE:-}" ]]; then run_batch baseline "$BENCH_BASELINE" "$jobs"; fi
 done
 echo "  load: $(uptime | sed 's/.*load average/load average/')"

@@ -1,5 +1,7 @@
 #include "expcap/batch/batch.h"
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -620,6 +622,9 @@ int RunWorker(const CommandFn& run_command) {
       channel.SendLine(json{{"step", step}}.dump());
     };
     const ItemResult r = ItemRunner(item, o, run_command, step_started).Run();
+    // What the item's steps freed goes back to the system, so that the next item starts from the
+    // worker's models alone (a long track leaves tens of MB in malloc's free lists).
+    malloc_trim(0);
     if (!channel.SendLine(json{{"result", ItemResultJson(r)}}.dump())) break;
   }
   return 0;
