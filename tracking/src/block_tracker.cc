@@ -8,6 +8,7 @@
 #include <Eigen/LU>
 #include <opencv2/imgproc.hpp>
 
+#include "expcap/base/data_path.h"
 #include "expcap/base/error.h"
 
 namespace expcap::tracking {
@@ -97,10 +98,14 @@ void BlockTrackerOptions::Check() const {
   Require(part_tolerance > 0 && loose_part_tolerance > 0,
           "part tolerances must be > 0, got " + std::to_string(part_tolerance) + " and " +
               std::to_string(loose_part_tolerance));
+  Require(shape_tolerance_iod >= 0 && shape_tolerance_iod < 1.0,
+          "shape_tolerance_iod must be in [0, 1) IOD, got " + std::to_string(shape_tolerance_iod));
   Require(max_outside > 0 && max_outside <= 1.0,
           "max_outside must be in (0, 1], got " + std::to_string(max_outside));
   Require(max_scale_change > 0, "max_scale_change must be > 0, got " +
                                     std::to_string(max_scale_change));
+  Require(max_frame_scale_change > 0, "max_frame_scale_change must be > 0, got " +
+                                          std::to_string(max_frame_scale_change));
   Require(refit_bias.average_refits >= 1 && refit_bias.average_refits <= 1000,
           "refit_bias.average_refits must be in [1, 1000], got " +
               std::to_string(refit_bias.average_refits));
@@ -368,6 +373,33 @@ TrackStep BlockTracker::Track(
     }
   }
 
+  // Shape constraint (BlockTrackerOptions::shape_tolerance_iod): the model's plausible face
+  // closest to the matches, each weighted by its NCC^2 (a poorly matched block says little),
+  // bounds how far any point may be from it. The eye corners stay: they define the frame.
+  if (options_.shape_tolerance_iod > 0) {
+    landmarks::Shape observed;
+    std::array<double, kNumPoints> weight{};
+    for (int i = 0; i < kNumPoints; ++i) {
+      const size_t k = static_cast<size_t>(i);
+      observed[i] = new_in_stab[k];
+      const double c = std::max(0.05, std::clamp(ncc[k], 0.0, 1.0));
+      weight[k] = c * c;
+    }
+    // 10 alternations of similarity and coefficients reach 1e-6 of the model frame (a
+    // thousandth of a pixel here): enough for a bound of ~1 px.
+    landmarks::PdmFitOptions fit_options;
+    fit_options.max_iterations = 10;
+    fit_options.tolerance = 1e-6;
+    const auto model_fit = TrackerShapeModel().Fit(observed, weight, fit_options);
+    const double tol = iod * options_.shape_tolerance_iod;
+    for (int i = 0; i < kNumPoints; ++i) {
+      if (IsReference(i)) continue;
+      const size_t k = static_cast<size_t>(i);
+      const Eigen::Vector2d off = new_in_stab[k] - model_fit.plausible_in_image[i];
+      if (off.norm() > tol) new_in_stab[k] = model_fit.plausible_in_image[i] + off * (tol / off.norm());
+    }
+  }
+
   double sum_conf = 0.0;
   for (size_t k = 0; k < kNumPoints; ++k) {
     step.point_confidence[k] = std::clamp(ncc[k], 0.0, 1.0);
@@ -378,13 +410,20 @@ TrackStep BlockTracker::Track(
   for (double v : ncc) mean_ncc += v;
   mean_ncc /= kNumPoints;
 
+  // The inner eye corners' distance against the previous frame's (max_frame_scale_change).
+  const double frame_scale = (ref_now[0] - ref_now[1]).norm() /
+                             std::max((reference_in_image_[0] - reference_in_image_[1]).norm(), 1e-9);
+  const bool scale_jump = std::abs(frame_scale - 1.0) > options_.max_frame_scale_change ||
+                          std::abs(1.0 / std::max(frame_scale, 1e-9) - 1.0) >
+                              options_.max_frame_scale_change;
   const bool lost =
       mean_ncc < options_.lost_mean_ncc || sum_first_ncc / kNumPoints < options_.lost_first_ncc ||
       (ncc[static_cast<size_t>(kReference[0])] < options_.lost_reference_ncc &&
        ncc[static_cast<size_t>(kReference[1])] < options_.lost_reference_ncc) ||
       worst_outside > options_.max_outside ||
       std::abs(scale_now - 1.0) > options_.max_scale_change ||
-      std::abs(1.0 / std::max(scale_now, 1e-9) - 1.0) > options_.max_scale_change;
+      std::abs(1.0 / std::max(scale_now, 1e-9) - 1.0) > options_.max_scale_change ||
+      scale_jump;
   if (lost) {
     lost_ = true;
     step.success = false;
@@ -504,6 +543,12 @@ TrackStep BlockTracker::Reacquire(const cv::Mat& frame, const landmarks::Shape& 
   last_shape_ = shape_in_image;
   lost_ = false;
   return step;
+}
+
+const landmarks::PointDistributionModel& TrackerShapeModel() {
+  static const landmarks::PointDistributionModel model =
+      landmarks::PointDistributionModel::Load(FindDataFile("shape_model_59.json"));
+  return model;
 }
 
 }  // namespace expcap::tracking

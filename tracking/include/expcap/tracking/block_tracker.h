@@ -30,6 +30,7 @@
 #include <opencv2/core.hpp>
 
 #include "expcap/landmarks/shape.h"
+#include "expcap/landmarks/shape_model.h"
 #include "expcap/tracking/block_matcher.h"
 
 namespace expcap::tracking {
@@ -73,16 +74,34 @@ struct BlockTrackerOptions {
   // loose_part_tolerance (jaw and mouth, which open).
   double part_tolerance = 0.12;
   double loose_part_tolerance = 0.3;
+  // Shape constraint (issue 7, "drift-free matching", as in constrained local models): the
+  // matches are the local evidence, the 59-point shape model the global one. After the part
+  // checks above, the model (TrackerShapeModel: Procrustes mean and PCA of 811 aligned LFPW
+  // shapes, 98 % of the variance) is fitted to the points, each weighted by its NCC^2, and a
+  // point farther than shape_tolerance_iod (IOD units) from the model's shape is pulled back onto
+  // that distance. A bound, not a projection: the model cannot represent every face (the
+  // generated clips' exact truth projected onto it is 1.3-1.6 % IOD off, mean), so a point keeps
+  // its own evidence within the bound. Measured (bench/README.md, tracking/README.md): generated
+  // clips with 20-degree turns from their true first frame, mean of six, 4.09 % without, 3.30 %
+  // with 0.01, 3.31 % with 0.02, 3.45 % with 0.03 (blocks alone, --refit-every 0: 5.69 -> 3.09 %
+  // with 0.01); annotated slice 1.164 / 1.142 / 1.157 / 1.163 %. 0: off.
+  double shape_tolerance_iod = 0.01;
   // Loss: mean point NCC below lost_mean_ncc, mean NCC of the first-frame templates (the face's
   // own appearance; the previous-frame ones would follow anything) below lost_first_ncc, both
   // eye-corner NCCs below lost_reference_ncc,
   // more than max_outside of an eye-corner window outside the image, or the stabilising scale
-  // more than max_scale_change (ratio - 1) away from the first frame's.
+  // more than max_scale_change (ratio - 1) away from the first frame's...
   double lost_mean_ncc = 0.3;
   double lost_first_ncc = 0.5;
   double lost_reference_ncc = 0.3;
   double max_outside = 0.4;
   double max_scale_change = 0.4;
+  // ... or the eye corners' distance changed by more than this ratio - 1 since the previous frame:
+  // a head does not come a quarter closer to the camera in one frame, a cut in an edited clip
+  // does (lp_d14 frame 387 went 13.7 % from dlib per frame with the shape constraint when it
+  // was not declared lost; the frame-to-frame change is 1-4 % median, 3-13 % p99 on the real
+  // clips without cuts).
+  double max_frame_scale_change = 0.25;
   RefitBiasOptions refit_bias;
   void Check() const;  // throws expcap::Error naming the bad field
 };
@@ -177,6 +196,10 @@ class BlockTracker {
   int bias_samples_ = 0;  // fits averaged into fit_bias_in_stab_
   cv::Mat gray_;  // grey conversion buffer, frame size
 };
+
+// The shipped 59-point shape model (models/shape_model_59.json through FindDataFile), read
+// once. Throws expcap::Error when the file is missing or damaged.
+const landmarks::PointDistributionModel& TrackerShapeModel();
 
 // The similarity mapping image points (a_now, b_now) onto (a_ref, b_ref) (stabilized_from_image
 // for the eye corners, paper 6.1 step 2). Without scale, the map is a rotation about the

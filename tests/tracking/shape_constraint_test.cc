@@ -1,0 +1,146 @@
+// The block tracker's shape constraint (BlockTrackerOptions::shape_tolerance_iod: the 59-point
+// shape model bounds how far a matched point may be from the closest plausible face) and its
+// loss on a cut (max_frame_scale_change), on generated faces with exact ground truth that turn
+// 20 degrees out of plane, blink, talk and are motion-blurred: what makes the blocks drift.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <optional>
+#include <string>
+
+#include "expcap/base/error.h"
+#include "expcap/samples/synthetic.h"
+#include "expcap/tracking/block_tracker.h"
+#include "expcap/tracking/face_detector.h"
+#include "expcap/tracking/track_video.h"
+#include "synthetic_source.h"
+
+namespace expcap::tracking {
+namespace {
+
+samples::ClipOptions TurningTalkingClip(samples::Expression e, uint64_t seed) {
+  samples::ClipOptions o;
+  o.expression = e;
+  o.width = 400;
+  o.height = 320;
+  o.iod_px = 80;
+  o.frames = 60;
+  o.yaw_deg = 20;
+  o.blink_every_s = 1.0;
+  o.talk = 0.15;
+  o.motion_blur = 0.5;
+  o.seed = seed;
+  return o;
+}
+
+struct Score {
+  double mean = 0;  // NME over the tracked frames
+  int lost = 0;
+};
+
+// A blocks-alone track (no fit) from the true first frame.
+Score BlocksAlone(const samples::ClipGenerator& gen, double shape_tolerance_iod) {
+  TrackVideoOptions options;
+  options.refit_every = 0;
+  options.tracker.shape_tolerance_iod = shape_tolerance_iod;
+  testing::GeneratorSource source(gen);
+  const landmarks::ShapeSequence track = TrackVideo(source, gen.TruthInImage(0), {}, options);
+  EXPECT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
+  Score s;
+  int n = 0;
+  for (const auto& r : track.frames) {
+    if (!r.success) {
+      ++s.lost;
+      continue;
+    }
+    s.mean += landmarks::NormalizedMeanError(r.shape, gen.TruthInImage(static_cast<int>(r.frame_index)));
+    ++n;
+  }
+  s.mean /= std::max(1, n);
+  return s;
+}
+
+// The blocks alone slide off the lower lip as the mouth opens, and along the jaw as the head
+// turns (measured with `expcap synth --yaw 20 --blink-every 2 --talk 0.15 --motion-blur 0.5`:
+// 5-6 % IOD mean on six clips, lower-lip and jaw points 10-20 % off within 10 frames). The model
+// bound keeps each frame a face, and the templates restarted from it do not carry the slide on.
+TEST(ShapeConstraint, BlocksDriftLessOnTurningTalkingBlinkingFaces) {
+  double sum_off = 0, sum_on = 0;
+  int clips = 0;
+  for (int person_id = 0; person_id < 2; ++person_id) {
+    const samples::Person person = samples::MakePerson(person_id, 2000 + person_id, 80.0);
+    for (samples::Expression e : {samples::Expression::kHappiness, samples::Expression::kSurprise}) {
+      const samples::ClipGenerator gen(person, TurningTalkingClip(e, 11 + person_id));
+      const Score off = BlocksAlone(gen, 0.0);
+      const Score on = BlocksAlone(gen, BlockTrackerOptions{}.shape_tolerance_iod);
+      std::printf("person %d %-9s blocks alone: mean NME %.2f%% (%d lost) without the model, "
+                  "%.2f%% (%d lost) with\n",
+                  person_id, std::string(samples::ExpressionName(e)).c_str(), 100 * off.mean,
+                  off.lost, 100 * on.mean, on.lost);
+      EXPECT_LT(on.mean, off.mean) << "person " << person_id << " " << samples::ExpressionName(e);
+      EXPECT_LE(on.lost, off.lost) << "person " << person_id << " " << samples::ExpressionName(e);
+      sum_off += off.mean;
+      sum_on += on.mean;
+      ++clips;
+    }
+  }
+  std::printf("mean: %.2f%% without, %.2f%% with the shape model\n", 100 * sum_off / clips,
+              100 * sum_on / clips);
+  EXPECT_LT(sum_on, 0.75 * sum_off);
+}
+
+// A cut in an edited clip: the next frame shows the face 60 % larger. The inner eye corners'
+// distance jumps from one frame to the next by more than a head can come closer in 40 ms
+// (max_frame_scale_change): the frame is lost (the video driver re-detects the face) instead of
+// being matched against the previous shot's templates.
+TEST(ShapeConstraint, CutToALargerFaceIsLost) {
+  samples::ClipOptions o = TurningTalkingClip(samples::Expression::kHappiness, 21);
+  o.yaw_deg = 0;
+  o.width = 480;
+  o.height = 400;
+  o.frames = 10;
+  const samples::ClipGenerator a(samples::MakePerson(0, 3000, 80.0), o);
+  for (double larger : {1.0, 1.6}) {
+    samples::ClipOptions ob = o;
+    ob.iod_px = 80 * larger;
+    const samples::ClipGenerator b(samples::MakePerson(0, 3000, 80.0 * larger), ob);
+    for (double limit : {0.25, 10.0}) {
+      BlockTrackerOptions options;
+      options.max_frame_scale_change = limit;
+      options.reference_search = 32;  // the eye corners can be found at the new size
+      BlockTracker tracker(options);
+      tracker.Start(a.RenderFrame(0), a.TruthInImage(0));
+      ASSERT_TRUE(tracker.Track(a.RenderFrame(1)).success);
+      const TrackStep cut = tracker.Track(b.RenderFrame(2));
+      std::printf("face x%.1f, frame-to-frame scale limit %.2f: %s\n", larger, limit,
+                  cut.success ? "tracked" : "lost");
+      // The same shot goes on either way; the cut is lost only because of the limit (without
+      // it the previous shot's templates find something near the old points).
+      if (larger == 1.0 || limit > 1.0) {
+        EXPECT_TRUE(cut.success) << "x" << larger << ", limit " << limit;
+      } else {
+        EXPECT_FALSE(cut.success);
+      }
+    }
+  }
+}
+
+TEST(ShapeConstraint, BadOptionsAreRefused) {
+  BlockTrackerOptions o;
+  o.shape_tolerance_iod = -0.01;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.shape_tolerance_iod = 1.0;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.max_frame_scale_change = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  EXPECT_NO_THROW(o.Check());
+  EXPECT_GT(TrackerShapeModel().pca().num_components(), 10);
+  EXPECT_EQ(TrackerShapeModel().num_points(), landmarks::kNumPoints);
+}
+
+}  // namespace
+}  // namespace expcap::tracking
