@@ -18,6 +18,14 @@ using landmarks::Affine2d;
 using landmarks::Shape;
 using landmarks::Apply;
 
+// The points here are a grid on a random texture, not a face: the face shape model
+// (BlockTrackerOptions::shape_tolerance_iod, tests/tracking/shape_constraint_test.cc) is off.
+BlockTrackerOptions GridOptions() {
+  BlockTrackerOptions o;
+  o.shape_tolerance_iod = 0;
+  return o;
+}
+
 // Head motion of frame k: rotation up to 8 deg, scale +-5 %, translation up to 25 px.
 Affine2d MotionAt(int k, const Eigen::Vector2d& centre) {
   const double t = k / 25.0;
@@ -31,7 +39,7 @@ TEST(BlockTracker, FollowsSimilarityMotionWithinOnePercentIod) {
   const Eigen::Vector2d centre(240, 180);
   const Shape first = testing::GridShape(centre, 18.0);
   for (auto strategy : {SearchStrategy::kDiamond, SearchStrategy::kPyramid, SearchStrategy::kFull}) {
-    BlockTrackerOptions o;
+    BlockTrackerOptions o = GridOptions();
     o.match.strategy = strategy;
     BlockTracker tracker(o);
     tracker.Start(testing::Warp(texture, MotionAt(0, centre)), Apply(MotionAt(0, centre), first));
@@ -63,7 +71,7 @@ TEST(BlockTracker, MarksLostFrameAndReacquires) {
   const cv::Mat texture = testing::Texture(400, 300, 22, 2.0);
   const Eigen::Vector2d centre(200, 150);
   const Shape first = testing::GridShape(centre, 16.0);
-  BlockTracker tracker;
+  BlockTracker tracker(GridOptions());
   tracker.Start(texture, first);
   // The face goes: a blank wall with sensor noise (nothing of the first frame's appearance).
   cv::Mat other(300, 400, CV_8U, cv::Scalar(128));
@@ -106,7 +114,7 @@ TEST(BlockTracker, FitTargetKeepsGivenConventionAndSetShapeMoves) {
   Shape fit = first;  // the fit's style: every point 0.05 IOD to the right
   for (auto& p : fit.points) p += Eigen::Vector2d(0.05 * iod, 0.0);
   for (bool enabled : {true, false}) {
-    BlockTrackerOptions o;
+    BlockTrackerOptions o = GridOptions();
     o.refit_bias.enabled = enabled;
     BlockTracker tracker(o);
     tracker.Start(frame, first);
@@ -139,7 +147,7 @@ TEST(BlockTracker, FitTargetKeepsGivenConventionAndSetShapeMoves) {
 
 TEST(BlockTracker, StartRejectsBadPoints) {
   const cv::Mat img = testing::Texture(200, 150, 23);
-  BlockTracker tracker;
+  BlockTracker tracker(GridOptions());
   Shape s = testing::GridShape({100, 75}, 10.0);
   Shape outside = s;
   outside[7] = Eigen::Vector2d(250, 20);

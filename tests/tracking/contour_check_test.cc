@@ -39,10 +39,11 @@ struct TrackRun {
   TrackVideoStats stats;
 };
 
-TrackRun TrackWith(const samples::ClipGenerator& gen, const lm::Shape& first, const Refitter& refit) {
+TrackRun TrackWith(const samples::ClipGenerator& gen, const lm::Shape& first, const Refitter& refit,
+                   const TrackVideoOptions& options = {}) {
   testing::GeneratorSource source(gen);
   TrackRun r;
-  r.track = TrackVideo(source, first, {}, TrackVideoOptions{}, {}, {}, &r.stats, refit);
+  r.track = TrackVideo(source, first, {}, options, {}, {}, &r.stats, refit);
   return r;
 }
 
@@ -85,12 +86,24 @@ TEST(ContourCheck, NoSoundShapeMeansFailedFramesNotFoldedOnes) {
   const Refitter refit = [&](const cv::Mat&, const lm::Shape&) -> std::optional<lm::Shape> {
     return FoldMouth(gen.TruthInImage(++calls));
   };
-  // Folded first points: the blocks follow them, the fits are folded too.
-  const TrackRun r = TrackWith(gen, FoldMouth(gen.TruthInImage(0)), refit);
+  // Folded first points: without the shape model the blocks follow them, the fits are folded
+  // too: no sound shape on any frame.
+  TrackVideoOptions blocks_follow;
+  blocks_follow.tracker.shape_tolerance_iod = 0;
+  const TrackRun r = TrackWith(gen, FoldMouth(gen.TruthInImage(0)), refit, blocks_follow);
   ASSERT_EQ(static_cast<int>(r.track.frames.size()), gen.num_frames());
   EXPECT_EQ(r.stats.crossing_marked, gen.num_frames());  // the first frame included
   for (const lm::FrameRecord& f : r.track.frames) EXPECT_FALSE(f.success) << f.frame_index;
   CheckWritten(r, gen);
+  // With the shape model (the default) the blocks' points are bounded to a face: they unfold,
+  // the frames are repaired from them, and still no folded shape is written.
+  calls = 0;
+  const TrackRun m = TrackWith(gen, FoldMouth(gen.TruthInImage(0)), refit);
+  EXPECT_EQ(m.stats.crossing_marked, 1);  // the folded first points
+  for (const lm::FrameRecord& f : m.track.frames) {
+    EXPECT_EQ(f.success, f.frame_index > 0) << f.frame_index;
+  }
+  EXPECT_LT(CheckWritten(m, gen), 0.05);
 }
 
 TEST(ContourCheck, SoundTrackIsLeftAlone) {

@@ -81,11 +81,14 @@ struct BlockTrackerOptions {
   // point farther than shape_tolerance_iod (IOD units) from the model's shape is pulled back onto
   // that distance. A bound, not a projection: the model cannot represent every face (the
   // generated clips' exact truth projected onto it is 1.3-1.6 % IOD off, mean), so a point keeps
-  // its own evidence within the bound. Measured (bench/README.md, tracking/README.md): generated
-  // clips with 20-degree turns from their true first frame, mean of six, 4.09 % without, 3.30 %
-  // with 0.01, 3.31 % with 0.02, 3.45 % with 0.03 (blocks alone, --refit-every 0: 5.69 -> 3.09 %
-  // with 0.01); annotated slice 1.164 / 1.142 / 1.157 / 1.163 %. 0: off.
-  double shape_tolerance_iod = 0.01;
+  // its own evidence within the bound. Measured (tracking/README.md): six generated clips with
+  // 20-degree turns, blinks, talking and blur, from their true first frame, mean 4.09 % without,
+  // 3.30 / 3.31 / 3.55 / 3.45 % with 0.01 / 0.02 / 0.025 / 0.03 (blocks alone, --refit-every 0:
+  // 5.69 % without, 3.09 % with 0.01, 3.75 % with 0.025); annotated slice 1.164 % without,
+  // 1.142 / 1.157 / 1.163 / 1.163 %. But 0.01-0.02 put a generated wide-open surprise 5.7-8.7 %
+  // off on one frame (chin and lower lip: LFPW has few such mouths; the in-memory TrackSynthetic
+  // bound is 5 %), 0.025: worst frame 3.93 %, mean 0.555 % (0.566 % without). 0: off.
+  double shape_tolerance_iod = 0.025;
   // Loss: mean point NCC below lost_mean_ncc, mean NCC of the first-frame templates (the face's
   // own appearance; the previous-frame ones would follow anything) below lost_first_ncc, both
   // eye-corner NCCs below lost_reference_ncc,
