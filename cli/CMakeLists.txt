@@ -24,6 +24,10 @@ add_executable(expcap
   animate_command.cc
   caricature_video_command.cc
 )
+# The compiled shape predictor (tracking/CMakeLists.txt) is built with the program.
+if(TARGET expcap_cascade_file)
+  add_dependencies(expcap expcap_cascade_file)
+endif()
 target_link_libraries(expcap PRIVATE expcap::base expcap::landmarks expcap::capture expcap::samples
   CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_link_libraries(expcap PRIVATE expcap::library)

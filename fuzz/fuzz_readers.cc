@@ -18,6 +18,7 @@
 #include "expcap/library/exchange.h"
 #include "expcap/normalize/motion.h"
 #include "expcap/speech/population.h"
+#include "expcap/tracking/shape_cascade.h"
 #include "fuzz_input.h"
 
 namespace expcap::fuzz {
@@ -214,6 +215,19 @@ void MouthPopulationJson(const uint8_t* data, size_t size) {
   }
 }
 
+// The compiled shape predictor (tracking/shape_cascade.h, written by the build): an accepted file
+// is written back to the same bytes, and a fit with it on a small image stays inside the arrays.
+void ShapeCascade(const uint8_t* data, size_t size) {
+  const std::string bytes = Text(data, size);
+  tracking::ShapeCascade::SourceStamp stamp;
+  const tracking::ShapeCascade c = tracking::ShapeCascade::ParseCompiled(bytes, "input.cascade", &stamp);
+  if (c.Compiled(stamp) != bytes) Broken("compiled cascade not the same bytes after a round trip");
+  const cv::Mat image(48, 48, CV_8UC1, cv::Scalar::all(100));
+  if (c.Fit(image, cv::Rect(4, 4, 40, 40)).size() != static_cast<size_t>(c.num_parts())) {
+    Broken("compiled cascade fit the wrong number of points");
+  }
+}
+
 }  // namespace
 
 const std::vector<ReaderTarget>& ReaderTargets() {
@@ -224,7 +238,7 @@ const std::vector<ReaderTarget>& ReaderTargets() {
       {"library_csv", &LibraryCsv},    {"video", &Video},
       {"batch_manifest", &BatchManifest}, {"landmarks_csv", &LandmarksCsv},
       {"shape_model_json", &ShapeModelJson}, {"eigenspace_json", &EigenspaceJson},
-      {"mouth_population_json", &MouthPopulationJson},
+      {"mouth_population_json", &MouthPopulationJson}, {"shape_cascade", &ShapeCascade},
   };
   return targets;
 }

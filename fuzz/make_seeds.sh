@@ -11,7 +11,7 @@ BIN=$1
 OUT=$2
 W=$OUT/.work
 rm -rf "$OUT"
-mkdir -p "$W" "$OUT"/{track_csv,shapes_json,pts,motion_json,expression_json,library_json,library_csv,video,batch_manifest,landmarks_csv,shape_model_json,eigenspace_json,mouth_population_json}
+mkdir -p "$W" "$OUT"/{track_csv,shapes_json,pts,motion_json,expression_json,library_json,library_csv,video,batch_manifest,landmarks_csv,shape_model_json,eigenspace_json,mouth_population_json,shape_cascade}
 x() { "$BIN" -q "$@" > /dev/null; }
 small=(--width 80 --height 80 --iod 20)
 x synth -o "$W/clip" --people 2 --expressions happiness --frames 8 "${small[@]}" --seed 1
@@ -90,5 +90,14 @@ ff -c:v mpeg4 -q:v 8 "$v/mpeg4.avi"
 ff -c:v mjpeg -q:v 10 "$v/mjpeg.avi"
 ff -c:v ffv1 "$v/ffv1.mkv"
 ff -c:v libvpx -b:v 100k "$v/vp8.webm"
+# A compiled shape predictor cut to 2 levels of 2 trees (the build's writer, next to the program's
+# build folder; skipped without it or without dlib's model).
+writer=$(dirname "$BIN")/../tracking/expcap_write_cascade
+model=/usr/share/dlib/shape_predictor_68_face_landmarks.dat
+if [ -x "$writer" ] && [ -f "$model" ]; then
+  "$writer" "$model" "$OUT/shape_cascade/small.cascade" 2 2
+fi
+
 rm -rf "$W"
 echo "seeds: $(find "$OUT" -type f | wc -l) files in $OUT"
+

@@ -1,8 +1,11 @@
 // expcap's evaluation of dlib's regression-tree cascade (tracking/shape_cascade.h) against dlib's
 // own shape_predictor on the same model file: the same points before rounding (generated faces
-// always; real clip frames when shared/data is present), and the parser's errors on damaged files.
+// always; real clip frames when shared/data is present), from dlib's file and from the compiled
+// form the build writes; the parsers' errors on damaged files.
 #include "expcap/tracking/shape_cascade.h"
 
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 
@@ -90,6 +93,88 @@ TEST(ShapeCascade, SamePointsAsDlibBeforeRounding) {
   // unrounded within half a pixel of it (the same trees, the same feature pixels).
   EXPECT_EQ(exact, points);
   EXPECT_LE(max_diff, 0.5 + 1e-4);
+}
+
+std::string ReadAll(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// The compiled form (what the build writes, shape_cascade.h) holds the parsed cascade exactly:
+// the same bytes again when written back, the same fits bit for bit, the source's stamp.
+TEST(ShapeCascade, CompiledFormGivesTheSameFits) {
+  const ShapeCascade parsed = ShapeCascade::Parse(ReadAll(DefaultDlibModelPath()), "model");
+  const ShapeCascade::SourceStamp stamp = ShapeCascade::StampOf(DefaultDlibModelPath());
+  const std::string bytes = parsed.Compiled(stamp);
+  ShapeCascade::SourceStamp read_stamp;
+  const ShapeCascade compiled = ShapeCascade::ParseCompiled(bytes, "compiled", &read_stamp);
+  EXPECT_EQ(read_stamp.size, stamp.size);
+  EXPECT_EQ(read_stamp.mtime_ns, stamp.mtime_ns);
+  EXPECT_EQ(compiled.num_levels(), 15);
+  EXPECT_TRUE(compiled.Compiled(stamp) == bytes);
+  for (const auto& [bgr, box] : Faces()) {
+    EXPECT_EQ(compiled.Fit(bgr, box), parsed.Fit(bgr, box));
+  }
+  // Load (served by the build's compiled file when it is there) fits the same.
+  const auto loaded = ShapeCascade::Load(DefaultDlibModelPath());
+  const auto faces = Faces();
+  EXPECT_EQ(loaded->Fit(faces[0].first, faces[0].second), parsed.Fit(faces[0].first, faces[0].second));
+}
+
+// Load takes a compiled file from the data path only when it was made from that very model
+// (size and modification time); any other is ignored, and so is a damaged one.
+TEST(ShapeCascade, CompiledFileIsUsedOnlyForItsOwnModel) {
+  expcap::testing::TempDir dir;
+  std::filesystem::create_directories(dir / "data");
+  const ShapeCascade small =
+      ShapeCascade::Parse(ReadAll(DefaultDlibModelPath()), "model").Truncated(1, 3);
+  for (const char* name : {"mine", "other", "damaged"}) {
+    std::filesystem::copy_file(DefaultDlibModelPath(), dir / (std::string(name) + ".dat"));
+  }
+  ShapeCascade::SourceStamp stale = ShapeCascade::StampOf(dir / "other.dat");
+  stale.mtime_ns += 1;
+  std::ofstream(dir / "data" / "mine.cascade", std::ios::binary)
+      << small.Compiled(ShapeCascade::StampOf(dir / "mine.dat"));
+  std::ofstream(dir / "data" / "other.cascade", std::ios::binary) << small.Compiled(stale);
+  std::ofstream(dir / "data" / "damaged.cascade", std::ios::binary)
+      << small.Compiled(ShapeCascade::StampOf(dir / "damaged.dat")).substr(0, 500);
+  ::setenv("EXPCAP_DATA_DIR", (dir / "data").c_str(), 1);
+  EXPECT_EQ(ShapeCascade::Load(dir / "mine.dat")->num_levels(), 1);
+  EXPECT_EQ(ShapeCascade::Load(dir / "other.dat")->num_levels(), 15);
+  EXPECT_EQ(ShapeCascade::Load(dir / "damaged.dat")->num_levels(), 15);
+  ::unsetenv("EXPCAP_DATA_DIR");
+}
+
+// Every truncation of a compiled file and bytes changed in its header and arrays: a one-line
+// Error naming the file, or (a changed leaf value) a cascade that fits without crashing.
+TEST(ShapeCascade, DamagedCompiledFilesAreOneLineErrors) {
+  const std::string bytes = ShapeCascade::Parse(ReadAll(DefaultDlibModelPath()), "model")
+                                .Truncated(2, 2)
+                                .Compiled({});
+  const cv::Mat img(64, 64, CV_8UC1, cv::Scalar::all(90));
+  const auto expect_one_line = [](const std::string& b) {
+    try {
+      ShapeCascade::ParseCompiled(b, "broken.cascade");
+      return false;
+    } catch (const Error& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("broken.cascade"), std::string::npos) << msg;
+      EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+      return true;
+    }
+  };
+  for (size_t n = 0; n < bytes.size(); n += 7) EXPECT_TRUE(expect_one_line(bytes.substr(0, n)));
+  EXPECT_TRUE(expect_one_line(bytes + "x"));
+  int accepted = 0;
+  for (size_t i = 0; i < bytes.size(); i += 5) {
+    std::string b = bytes;
+    b[i] = static_cast<char>(b[i] ^ 0x5A);
+    if (!expect_one_line(b)) {
+      ++accepted;
+      EXPECT_EQ(ShapeCascade::ParseCompiled(b, "x").Fit(img, cv::Rect(8, 8, 40, 40)).size(), 68u);
+    }
+  }
+  EXPECT_GT(accepted, 0);  // leaf values are any 16-bit numbers
 }
 
 TEST(ShapeCascade, BadInputIsAnError) {

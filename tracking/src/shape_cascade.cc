@@ -1,6 +1,9 @@
 #include "expcap/tracking/shape_cascade.h"
 
+#include <fcntl.h>
 #include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <bit>
@@ -17,6 +20,7 @@
 #include <dlib/image_processing/shape_predictor.h>
 #include <dlib/matrix.h>
 
+#include "expcap/base/data_path.h"
 #include "expcap/base/error.h"
 
 namespace expcap::tracking {
@@ -203,16 +207,23 @@ ShapeCascade ShapeCascade::Read(Reader& in) {
         level.num_splits = static_cast<int>(splits);
         level.num_leaves = level.num_splits + 1;
         if ((level.num_leaves & (level.num_leaves - 1)) != 0) in.Fail("tree is not complete");
-        level.splits.reserve(static_cast<size_t>(level.num_trees) * splits);
-        level.leaves.reserve(static_cast<size_t>(level.num_trees) * level.num_leaves * dims);
+        // Reserved up to a bound: the counts come from the file.
+        level.splits.reserve(std::min<size_t>(static_cast<size_t>(level.num_trees) * splits, 1 << 20));
+        level.leaves.reserve(std::min<size_t>(
+            static_cast<size_t>(level.num_trees) * level.num_leaves * dims, size_t{1} << 24));
+        level.depth = std::countr_zero(static_cast<unsigned>(level.num_leaves));
       } else if (static_cast<int>(splits) != level.num_splits) {
         in.Fail("trees of one level differ in depth");
       }
       for (uint64_t s = 0; s < splits; ++s) {
         Split sp;
-        sp.idx1 = static_cast<uint32_t>(in.Size(1 << 20));
-        sp.idx2 = static_cast<uint32_t>(in.Size(1 << 20));
-        sp.thresh = in.Float();
+        const uint64_t idx1 = in.Size(1 << 20), idx2 = in.Size(1 << 20);
+        if (idx1 > 0xFFFF || idx2 > 0xFFFF) in.Fail("more than 65536 feature pixels in a level");
+        sp.idx1 = static_cast<uint16_t>(idx1);
+        sp.idx2 = static_cast<uint16_t>(idx2);
+        const float thresh = in.Float();  // NaN: `diff > NaN` is never true
+        sp.thresh = static_cast<int16_t>(
+            std::isnan(thresh) ? 255.f : std::clamp(std::floor(thresh), -256.f, 255.f));
         level.splits.push_back(sp);
       }
       if (in.Size(1 << 17) != static_cast<uint64_t>(level.num_leaves)) {
@@ -247,8 +258,8 @@ ShapeCascade ShapeCascade::Read(Reader& in) {
   // so the peak is one level above the model's size).
   size_t total = 0;
   for (const Level& level : c.levels_) total += level.leaves.size();
-  c.leaf_arena_.reset(static_cast<float*>(AllocateHuge(std::max<size_t>(total, 1) * sizeof(float))));
-  float* at = c.leaf_arena_.get();
+  c.leaf_arena_.reset(AllocateHuge(std::max<size_t>(total, 1) * sizeof(float)));
+  float* at = static_cast<float*>(c.leaf_arena_.get());
   for (Level& level : c.levels_) {
     std::copy(level.leaves.begin(), level.leaves.end(), at);
     level.leaf_data = at;
@@ -258,6 +269,276 @@ ShapeCascade ShapeCascade::Read(Reader& in) {
   return c;
 }
 
+
+
+// ---- The compiled form (see the header) ------------------------------------------------------
+// Layout, all little-endian, every array at a multiple of its element size:
+//   char[8] "EXPCASC1"; u32 0x01020304 (byte order); u32 num_parts; u32 num_levels; u32 0;
+//   u64 source size; i64 source mtime (ns);
+//   per level: u32 num_trees, num_splits (per tree), num_features, 0;
+//   f32 mean[2 num_parts];
+//   per level: u32 anchor[num_features]; f32 delta[2 num_features];
+//              Split splits[num_trees num_splits] (u16 idx1, u16 idx2, i16 thresh, i16 0);
+//   zero bytes to a multiple of 64; per level: f32 leaves[num_trees (num_splits + 1) 2 num_parts].
+namespace {
+
+constexpr char kMagic[8] = {'E', 'X', 'P', 'C', 'A', 'S', 'C', '1'};
+constexpr uint32_t kByteOrder = 0x01020304;
+
+void Put(std::string& out, const void* p, size_t n) { out.append(static_cast<const char*>(p), n); }
+template <typename T>
+void PutValue(std::string& out, T v) {
+  Put(out, &v, sizeof v);
+}
+
+// Reads the compiled form from memory; every failure is one line naming the file.
+class CompiledReader {
+ public:
+  CompiledReader(const char* data, size_t size, const std::string& where)
+      : data_(data), size_(size), where_(where) {}
+  template <typename T>
+  T Value() {
+    T v;
+    std::memcpy(&v, Take(sizeof v), sizeof v);
+    return v;
+  }
+  // `count` elements of T (count bounded by the caller), copied out.
+  template <typename T>
+  std::vector<T> Array(uint64_t count) {
+    if (count > (size_ - pos_) / sizeof(T)) Fail("truncated");
+    std::vector<T> v(static_cast<size_t>(count));
+    std::memcpy(v.data(), Take(v.size() * sizeof(T)), v.size() * sizeof(T));
+    return v;
+  }
+  const char* Take(size_t n) {
+    if (n > size_ - pos_) Fail("truncated");
+    const char* p = data_ + pos_;
+    pos_ += n;
+    return p;
+  }
+  size_t pos() const { return pos_; }
+  size_t left() const { return size_ - pos_; }
+  [[noreturn]] void Fail(const std::string& what) const {
+    throw Error("cannot read compiled shape cascade '" + where_ + "' (byte " + std::to_string(pos_) +
+                "): " + what + " (corrupt; rebuild it with expcap_write_cascade or delete it)");
+  }
+
+ private:
+  const char* data_;
+  size_t size_;
+  size_t pos_ = 0;
+  const std::string& where_;
+};
+
+bool AllFinite(const std::vector<float>& v, float bound) {
+  return std::all_of(v.begin(), v.end(), [bound](float x) { return std::abs(x) <= bound; });
+}
+
+}  // namespace
+
+ShapeCascade::SourceStamp ShapeCascade::StampOf(const std::filesystem::path& model) {
+  struct stat st {};
+  Require(::stat(model.c_str(), &st) == 0, "cannot stat '" + model.string() + "'");
+  SourceStamp stamp;
+  stamp.size = static_cast<uint64_t>(st.st_size);
+  stamp.mtime_ns = static_cast<int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+  return stamp;
+}
+
+std::string ShapeCascade::Compiled(const SourceStamp& stamp) const {
+  std::string out;
+  Put(out, kMagic, sizeof kMagic);
+  PutValue<uint32_t>(out, kByteOrder);
+  PutValue<uint32_t>(out, static_cast<uint32_t>(num_parts_));
+  PutValue<uint32_t>(out, static_cast<uint32_t>(levels_.size()));
+  PutValue<uint32_t>(out, 0);
+  PutValue<uint64_t>(out, stamp.size);
+  PutValue<int64_t>(out, stamp.mtime_ns);
+  for (const Level& level : levels_) {
+    PutValue<uint32_t>(out, static_cast<uint32_t>(level.num_trees));
+    PutValue<uint32_t>(out, static_cast<uint32_t>(level.num_splits));
+    PutValue<uint32_t>(out, static_cast<uint32_t>(level.anchor.size()));
+    PutValue<uint32_t>(out, 0);
+  }
+  Put(out, mean_.data(), mean_.size() * sizeof(float));
+  for (const Level& level : levels_) {
+    Put(out, level.anchor.data(), level.anchor.size() * sizeof(uint32_t));
+    Put(out, level.delta.data(), level.delta.size() * sizeof(float));
+    Put(out, level.splits.data(), level.splits.size() * sizeof(Split));
+  }
+  out.append((64 - out.size() % 64) % 64, '\0');
+  for (const Level& level : levels_) {
+    const size_t n = static_cast<size_t>(level.num_trees) * level.num_leaves * mean_.size();
+    Put(out, level.leaf_data, n * sizeof(float));
+  }
+  return out;
+}
+
+ShapeCascade ShapeCascade::ParseCompiled(std::string_view bytes, const std::string& where,
+                                         SourceStamp* stamp) {
+  return FromCompiled(bytes.data(), bytes.size(), where, stamp);
+}
+
+ShapeCascade ShapeCascade::FromCompiled(const char* data, size_t size, const std::string& where,
+                                        SourceStamp* stamp,
+                                        const std::function<void(void*, size_t, size_t)>& read_leaves) {
+  if constexpr (std::endian::native != std::endian::little) {
+    throw Error("compiled shape cascade '" + where + "': only little-endian machines read it");
+  }
+  CompiledReader in(data, size, where);
+  if (std::memcmp(in.Take(sizeof kMagic), kMagic, sizeof kMagic) != 0) {
+    in.Fail("not a compiled shape cascade");
+  }
+  if (in.Value<uint32_t>() != kByteOrder) in.Fail("wrong byte order");
+  ShapeCascade c;
+  const uint32_t parts = in.Value<uint32_t>(), num_levels = in.Value<uint32_t>();
+  if (parts == 0 || parts > 1000) in.Fail("implausible number of parts " + std::to_string(parts));
+  if (num_levels > 1000) in.Fail("implausible number of levels " + std::to_string(num_levels));
+  if (in.Value<uint32_t>() != 0) in.Fail("reserved field not 0");
+  SourceStamp source;
+  source.size = in.Value<uint64_t>();
+  source.mtime_ns = in.Value<int64_t>();
+  if (stamp) *stamp = source;
+  c.num_parts_ = static_cast<int>(parts);
+  const size_t dims = 2 * size_t{parts};
+  c.levels_.resize(num_levels);
+  uint64_t total_leaves = 0;  // floats
+  for (Level& level : c.levels_) {
+    const uint32_t trees = in.Value<uint32_t>(), splits = in.Value<uint32_t>();
+    const uint32_t features = in.Value<uint32_t>();
+    if (in.Value<uint32_t>() != 0) in.Fail("reserved field not 0");
+    if (trees > 100000 || splits > 0xFFFF || features > 0xFFFF) in.Fail("implausible level size");
+    if (((splits + 1) & splits) != 0) in.Fail("tree is not complete");
+    level.num_trees = static_cast<int>(trees);
+    level.num_splits = static_cast<int>(splits);
+    level.num_leaves = level.num_splits + 1;
+    level.depth = std::countr_zero(static_cast<unsigned>(level.num_leaves));
+    level.anchor.resize(features);  // sizes only, filled below
+    total_leaves += uint64_t{trees} * level.num_leaves * dims;
+    if (total_leaves > in.left() / sizeof(float)) in.Fail("truncated");
+  }
+  // A bound on coordinates (normalised box units) far beyond any face, so that Fit's arithmetic
+  // stays finite whatever a damaged file holds.
+  constexpr float kBound = 1e3f;
+  c.mean_ = in.Array<float>(dims);
+  if (!AllFinite(c.mean_, kBound)) in.Fail("mean shape out of range");
+  for (Level& level : c.levels_) {
+    const size_t n = level.anchor.size();
+    level.anchor = in.Array<uint32_t>(n);
+    for (uint32_t a : level.anchor) {
+      if (a >= parts) in.Fail("anchor part " + std::to_string(a) + " does not exist");
+    }
+    level.delta = in.Array<float>(2 * uint64_t{n});
+    if (!AllFinite(level.delta, kBound)) in.Fail("feature offset out of range");
+    level.splits = in.Array<Split>(uint64_t{static_cast<uint32_t>(level.num_trees)} *
+                                   static_cast<uint32_t>(level.num_splits));
+    for (const Split& sp : level.splits) {
+      if (sp.idx1 >= n || sp.idx2 >= n) in.Fail("split on a feature pixel that does not exist");
+      if (sp.thresh < -256 || sp.thresh > 255 || sp.unused != 0) in.Fail("bad split threshold");
+    }
+  }
+  const size_t pad = (64 - in.pos() % 64) % 64;
+  const char* zeros = in.Take(pad);
+  if (std::any_of(zeros, zeros + pad, [](char b) { return b != 0; })) in.Fail("bad padding");
+  const size_t leaf_bytes = total_leaves * sizeof(float);
+  if (in.left() != leaf_bytes) in.Fail(in.left() < leaf_bytes ? "truncated" : "trailing bytes");
+  c.leaf_arena_.reset(AllocateHuge(std::max<size_t>(leaf_bytes, 1)));
+  const size_t offset = in.pos();
+  const char* leaves = in.Take(leaf_bytes);
+  if (read_leaves) {
+    read_leaves(c.leaf_arena_.get(), offset, leaf_bytes);
+  } else {
+    std::memcpy(c.leaf_arena_.get(), leaves, leaf_bytes);
+  }
+  // Leaf values bounded (|v| <= 1 box: dlib's are far smaller), so that no level's sum of up to
+  // 100000 trees leaves the float range, whatever a damaged file holds.
+  const float* values = static_cast<const float*>(c.leaf_arena_.get());
+  if (!std::all_of(values, values + total_leaves, [](float v) { return std::abs(v) <= 1.f; })) {
+    in.Fail("leaf value out of range");
+  }
+  const float* at = values;
+  for (Level& level : c.levels_) {
+    level.leaf_data = at;
+    at += static_cast<size_t>(level.num_trees) * level.num_leaves * dims;
+  }
+  return c;
+}
+
+ShapeCascade ShapeCascade::Truncated(int levels, int trees) const {
+  Require(levels >= 1 && trees >= 1, "shape cascade: truncated to nothing");
+  ShapeCascade c;
+  c.num_parts_ = num_parts_;
+  c.mean_ = mean_;
+  c.levels_.assign(levels_.begin(), levels_.begin() + std::min<size_t>(levels_.size(), levels));
+  size_t total = 0;
+  for (Level& level : c.levels_) {
+    level.num_trees = std::min(level.num_trees, trees);
+    level.splits.resize(static_cast<size_t>(level.num_trees) * level.num_splits);
+    total += static_cast<size_t>(level.num_trees) * level.num_leaves * mean_.size();
+  }
+  c.leaf_arena_.reset(AllocateHuge(std::max<size_t>(total, 1) * sizeof(float)));
+  float* at = static_cast<float*>(c.leaf_arena_.get());
+  for (Level& level : c.levels_) {
+    const size_t n = static_cast<size_t>(level.num_trees) * level.num_leaves * mean_.size();
+    std::memcpy(at, level.leaf_data, n * sizeof(float));
+    level.leaf_data = at;
+    at += n;
+  }
+  return c;
+}
+
+// The compiled file made for `model` by the build (or installed), if there is one with the
+// model's stamp: <stem>.cascade in the build's models folder or the data search path.
+std::shared_ptr<const ShapeCascade> ShapeCascade::LoadCompiledFor(const std::filesystem::path& model) {
+  SourceStamp want;
+  try {
+    want = StampOf(model);
+  } catch (const Error&) {
+    return nullptr;
+  }
+  std::vector<std::filesystem::path> dirs = {EXPCAP_BUILD_MODELS_DIR};
+  for (const auto& dir : DataSearchPath()) dirs.push_back(dir);
+  const std::string name = model.stem().string() + ".cascade";
+  for (const auto& dir : dirs) {
+    const std::filesystem::path file = dir / name;
+    const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) continue;
+    struct stat st {};
+    void* map = MAP_FAILED;
+    if (::fstat(fd, &st) == 0 && st.st_size >= 40) {
+      map = ::mmap(nullptr, static_cast<size_t>(st.st_size), PROT_READ, MAP_PRIVATE, fd, 0);
+    }
+    std::shared_ptr<const ShapeCascade> c;
+    if (map != MAP_FAILED) {
+      try {
+        // The stamp first: a file made from another model is skipped without reading on.
+        SourceStamp got;
+        std::memcpy(&got.size, static_cast<const char*>(map) + 24, sizeof got.size);
+        std::memcpy(&got.mtime_ns, static_cast<const char*>(map) + 32, sizeof got.mtime_ns);
+        if (got.size == want.size && got.mtime_ns == want.mtime_ns) {
+          const auto read_leaves = [&](void* to, size_t offset, size_t bytes) {
+            size_t done = 0;
+            while (done < bytes) {
+              const ssize_t n = ::pread(fd, static_cast<char*>(to) + done, bytes - done,
+                                        static_cast<off_t>(offset + done));
+              if (n <= 0) throw Error("cannot read '" + file.string() + "'");
+              done += static_cast<size_t>(n);
+            }
+          };
+          c = std::make_shared<const ShapeCascade>(
+              FromCompiled(static_cast<const char*>(map), static_cast<size_t>(st.st_size),
+                           file.string(), nullptr, read_leaves));
+        }
+      } catch (const Error&) {
+        // Damaged: parse dlib's file instead.
+      }
+      ::munmap(map, static_cast<size_t>(st.st_size));
+    }
+    ::close(fd);
+    if (c) return c;
+  }
+  return nullptr;
+}
 
 std::shared_ptr<const ShapeCascade> ShapeCascade::Load(const std::filesystem::path& path) {
   static std::mutex mutex;
@@ -272,6 +553,10 @@ std::shared_ptr<const ShapeCascade> ShapeCascade::Load(const std::filesystem::pa
   const std::string key = std::filesystem::weakly_canonical(path, ec).string();
   std::lock_guard<std::mutex> lock(mutex);
   if (auto it = cache.find(key); it != cache.end()) return it->second;
+  if (auto compiled = LoadCompiledFor(path)) {
+    cache.emplace(key, compiled);
+    return compiled;
+  }
   std::FILE* f = std::fopen(path.c_str(), "rb");
   Require(f != nullptr, "cannot open dlib shape predictor model '" + path.string() + "'");
   std::shared_ptr<const ShapeCascade> model;
@@ -288,20 +573,28 @@ std::shared_ptr<const ShapeCascade> ShapeCascade::Load(const std::filesystem::pa
 }
 
 std::vector<Eigen::Vector2d> ShapeCascade::Fit(const cv::Mat& image, const cv::Rect& box) const {
-  return Run(image, box, mean_);
-}
-
-std::vector<Eigen::Vector2d> ShapeCascade::Run(const cv::Mat& image, const cv::Rect& box,
-                                               std::vector<float> shape) const {
   Require(!image.empty() && (image.type() == CV_8UC3 || image.type() == CV_8UC1),
           "shape cascade: expected an 8-bit BGR or gray image");
   Require(box.width > 0 && box.height > 0, "shape cascade: empty box");
+  std::vector<float> shape = mean_;
+  RunLevels(image, box, shape);
+  const dlib::point_transform_affine to_img = dlib::impl::unnormalizing_tform(ToDlib(box));
+  std::vector<Eigen::Vector2d> out(static_cast<size_t>(num_parts_));
+  for (int i = 0; i < num_parts_; ++i) {
+    const dlib::vector<double, 2> p = to_img(dlib::vector<float, 2>(shape[2 * i], shape[2 * i + 1]));
+    out[static_cast<size_t>(i)] = {p.x(), p.y()};
+  }
+  return out;
+}
+
+void ShapeCascade::RunLevels(const cv::Mat& image, const cv::Rect& box,
+                             std::vector<float>& shape) const {
   const dlib::rectangle rect = ToDlib(box);
   const dlib::point_transform_affine to_img = dlib::impl::unnormalizing_tform(rect);
   const std::vector<dlib::vector<float, 2>> mean_points = AsPoints(mean_);
   const size_t dims = mean_.size();
   const bool bgr = image.type() == CV_8UC3;
-  std::vector<float> feature;
+  std::vector<int> feature;  // whole intensities
   std::vector<const float*> leaf_of;  // per tree of a level: its leaf
   for (const Level& level : levels_) {
     // Feature pixels relative to the current shape (dlib's extract_feature_pixel_values, the
@@ -315,54 +608,75 @@ std::vector<Eigen::Vector2d> ShapeCascade::Run(const cv::Mat& image, const cv::R
       const uint32_t a = level.anchor[i];
       const dlib::vector<float, 2> d(level.delta[2 * i], level.delta[2 * i + 1]);
       const dlib::vector<float, 2> at(shape[2 * a], shape[2 * a + 1]);
-      const dlib::point p = to_img(tform * d + at);
+      const dlib::dpoint q = to_img(tform * d + at);
+      // Far outside (or NaN, from a degenerate shape): not converted to whole pixels at all.
+      if (!(std::abs(q.x()) < 1e9 && std::abs(q.y()) < 1e9)) {
+        feature[i] = 0;
+        continue;
+      }
+      const dlib::point p(q);  // rounded as dlib rounds
       if (p.x() < 0 || p.y() < 0 || p.x() >= image.cols || p.y() >= image.rows) {
-        feature[i] = 0.f;
+        feature[i] = 0;
       } else if (bgr) {
         const uint8_t* px = image.ptr<uint8_t>(static_cast<int>(p.y())) + 3 * p.x();
-        feature[i] = static_cast<float>((static_cast<unsigned>(px[0]) + px[1] + px[2]) / 3);
+        feature[i] = static_cast<int>((static_cast<unsigned>(px[0]) + px[1] + px[2]) / 3);
       } else {
         feature[i] = image.at<uint8_t>(static_cast<int>(p.y()), static_cast<int>(p.x()));
       }
     }
     // The trees: walk each complete tree to its leaf (the features are fixed for the level, so
     // all leaves are known first), then add the leaves' shape increments in tree order (dlib's
-    // order: the same float sums). The leaves are the model's bulk (65 MB) and a fit reads one
-    // per tree from memory: the next leaves are prefetched while one is added (-20 % per fit).
+    // order). The walks go kWalks trees at a time without branches (every tree has the same
+    // depth): the split loads of one tree overlap the others' and no branch is mispredicted
+    // (perf: the walk was half the cascade's time with one data-dependent branch a node).
+    // The leaves are the model's bulk (65 MB) and a fit reads one per tree from memory: the
+    // next leaves are prefetched while one is added (-20 % per fit).
     const Split* splits = level.splits.data();
     const float* leaves = level.leaf_data;
     const size_t tree_stride = static_cast<size_t>(level.num_leaves) * dims;
+    const int* f = feature.data();
     leaf_of.resize(static_cast<size_t>(level.num_trees));
-    for (int t = 0; t < level.num_trees; ++t) {
-      const Split* s = splits + static_cast<size_t>(t) * level.num_splits;
+    constexpr int kWalks = 8;
+    int t = 0;
+    for (; t + kWalks <= level.num_trees; t += kWalks) {
+      int node[kWalks] = {};
+      for (int d = 0; d < level.depth; ++d) {
+        for (int j = 0; j < kWalks; ++j) {
+          const Split& sp = splits[static_cast<size_t>(t + j) * level.num_splits + node[j]];
+          node[j] = 2 * node[j] + 2 - static_cast<int>(f[sp.idx1] - f[sp.idx2] > sp.thresh);
+        }
+      }
+      for (int j = 0; j < kWalks; ++j) {
+        leaf_of[static_cast<size_t>(t + j)] =
+            leaves + (t + j) * tree_stride + (node[j] - level.num_splits) * dims;
+      }
+    }
+    for (; t < level.num_trees; ++t) {
+      const Split* sp = splits + static_cast<size_t>(t) * level.num_splits;
       int i = 0;
-      while (i < level.num_splits) {
-        i = feature[s[i].idx1] - feature[s[i].idx2] > s[i].thresh ? 2 * i + 1 : 2 * i + 2;
+      for (int d = 0; d < level.depth; ++d) {
+        i = 2 * i + 2 - static_cast<int>(f[sp[i].idx1] - f[sp[i].idx2] > sp[i].thresh);
       }
       leaf_of[static_cast<size_t>(t)] = leaves + t * tree_stride + (i - level.num_splits) * dims;
     }
     constexpr int kAhead = 4;  // leaves in flight
-    constexpr size_t kLine = 64 / sizeof(float);
-    for (int t = 0; t < std::min(kAhead, level.num_trees); ++t) {
-      for (size_t k = 0; k < dims; k += kLine) __builtin_prefetch(leaf_of[static_cast<size_t>(t)] + k);
-    }
+    // Every cache line a leaf touches (a leaf is not line-aligned).
+    const auto prefetch = [dims](const float* leaf) {
+      const uintptr_t first = reinterpret_cast<uintptr_t>(leaf) & ~uintptr_t{63};
+      const uintptr_t last = reinterpret_cast<uintptr_t>(leaf + dims) - 1;
+      for (uintptr_t a = first; a <= last; a += 64) __builtin_prefetch(reinterpret_cast<const void*>(a));
+    };
+    for (t = 0; t < std::min(kAhead, level.num_trees); ++t) prefetch(leaf_of[static_cast<size_t>(t)]);
     float* out = shape.data();
-    for (int t = 0; t < level.num_trees; ++t) {
+    for (t = 0; t < level.num_trees; ++t) {
       if (t + kAhead < level.num_trees) {
-        const float* next = leaf_of[static_cast<size_t>(t + kAhead)];
-        for (size_t k = 0; k < dims; k += kLine) __builtin_prefetch(next + k);
+        prefetch(leaf_of[static_cast<size_t>(t + kAhead)]);
       }
       const float* leaf = leaf_of[static_cast<size_t>(t)];
 #pragma omp simd
       for (size_t k = 0; k < dims; ++k) out[k] += leaf[k];
     }
   }
-  std::vector<Eigen::Vector2d> out(static_cast<size_t>(num_parts_));
-  for (int i = 0; i < num_parts_; ++i) {
-    const dlib::vector<double, 2> p = to_img(dlib::vector<float, 2>(shape[2 * i], shape[2 * i + 1]));
-    out[static_cast<size_t>(i)] = {p.x(), p.y()};
-  }
-  return out;
 }
 
 }  // namespace expcap::tracking

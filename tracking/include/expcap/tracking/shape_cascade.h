@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -29,11 +30,31 @@ namespace expcap::tracking {
 class ShapeCascade {
  public:
   // Loads (or reuses: cached per canonical path, immutable, shared by all users) a dlib
-  // shape-predictor model file. Throws expcap::Error if it is missing or not such a model.
+  // shape-predictor model file: its compiled form when the build made one for it (below), else
+  // the file itself. Throws expcap::Error if it is missing or not such a model.
   static std::shared_ptr<const ShapeCascade> Load(const std::filesystem::path& path);
   // Parses the bytes of a model file (dlib's binary serialisation, version 1); `where` names the
   // source in errors. Throws expcap::Error for anything else.
   static ShapeCascade Parse(std::string_view bytes, const std::string& where);
+
+  // The compiled form: the arrays Fit reads, as they are in memory (little-endian), with the
+  // size and modification time of the dlib model it came from. The build writes it for the
+  // default model (expcap_write_cascade, <stem>.cascade in the build's models folder or the
+  // installed share/expcap); Load reads it instead of parsing dlib's file when that stamp
+  // matches the model asked for: 66 MB read into place instead of 100 MB of dlib's
+  // variable-length numbers (0.25 s CPU a run, the largest fixed cost of `expcap track`).
+  struct SourceStamp {
+    uint64_t size = 0;
+    int64_t mtime_ns = 0;
+  };
+  static SourceStamp StampOf(const std::filesystem::path& model);
+  std::string Compiled(const SourceStamp& stamp) const;
+  // Reads a compiled cascade; `where` names it in errors; throws expcap::Error (one line) for
+  // anything that is not one. `stamp` (optional) receives the source's stamp.
+  static ShapeCascade ParseCompiled(std::string_view bytes, const std::string& where,
+                                    SourceStamp* stamp = nullptr);
+  // A smaller cascade of the first `levels` levels and `trees` trees of each (fuzz seeds).
+  ShapeCascade Truncated(int levels, int trees) const;
 
   int num_parts() const { return num_parts_; }
   int num_levels() const { return static_cast<int>(levels_.size()); }
@@ -46,30 +67,43 @@ class ShapeCascade {
  private:
   class Reader;
   static ShapeCascade Read(Reader& in);
+  // `data` holds the file's `size` bytes; the leaves (the last 65 MB) are copied into place by
+  // `read_leaves(destination, offset, bytes)` when given (Load: from the file, so that the
+  // mapping's leaf pages are never touched and counted twice), else from `data`.
+  static ShapeCascade FromCompiled(
+      const char* data, size_t size, const std::string& where, SourceStamp* stamp,
+      const std::function<void(void*, size_t, size_t)>& read_leaves = {});
+  static std::shared_ptr<const ShapeCascade> LoadCompiledFor(const std::filesystem::path& model);
+  // A split node. The feature pixels are whole intensities (0-255, 0 outside the image), so
+  // dlib's test `f[idx1] - f[idx2] > thresh` (float) is exactly `diff > floor(thresh)` on
+  // integers, clamped to [-256, 255]; 8 bytes a node instead of 12: the splits a fit walks
+  // (7500 trees) are, after the leaves, the most memory it reads. (Leaves quantised to 16 bits
+  // made fits 30 % cheaper again, but a fit is chaotic in its inputs: lp_d14 frame 514 went
+  // 12 % from dlib per frame, dlib's own floats 0.5 %: not kept.)
   struct Split {
-    uint32_t idx1 = 0, idx2 = 0;  // feature pixels compared
-    float thresh = 0.f;
+    uint16_t idx1 = 0, idx2 = 0;  // feature pixels compared
+    int16_t thresh = 0;
+    int16_t unused = 0;
   };
   struct Level {
     // Feature pixels: anchor part and offset from it, in the mean shape's normalised frame.
     std::vector<uint32_t> anchor;
     std::vector<float> delta;  // x0, y0, x1, y1, ...
-    int num_trees = 0, num_splits = 0, num_leaves = 0;  // per tree (complete binary trees)
-    std::vector<Split> splits;                          // num_trees * num_splits
+    int num_trees = 0, num_splits = 0, num_leaves = 0, depth = 0;  // per tree (complete trees)
+    std::vector<Split> splits;       // num_trees * num_splits
     std::vector<float> leaves;  // as parsed; moved into leaf_arena_ (then empty)
     const float* leaf_data = nullptr;  // num_trees * num_leaves * 2 num_parts, contiguous
   };
-  std::vector<Eigen::Vector2d> Run(const cv::Mat& image, const cv::Rect& box,
-                                   std::vector<float> shape) const;
+  void RunLevels(const cv::Mat& image, const cv::Rect& box, std::vector<float>& shape) const;
 
   // All levels' leaves in one block of transparent huge pages (2 MB, madvise): a fit reads one
   // leaf of 544 B from each of its 7500 trees, scattered over 65 MB, and with 4 kB pages nearly
   // every read was a TLB miss on top of a cache miss (perf: 60 % of the cascade's samples on its
   // prefetches). One block, not one per level, so that at most one 2 MB page is part-used.
   struct FreeDeleter {
-    void operator()(float* p) const { std::free(p); }
+    void operator()(void* p) const { std::free(p); }
   };
-  std::unique_ptr<float, FreeDeleter> leaf_arena_;
+  std::unique_ptr<void, FreeDeleter> leaf_arena_;
   int num_parts_ = 0;
   std::vector<float> mean_;  // x0, y0, ... normalised frame
   std::vector<Level> levels_;
