@@ -37,6 +37,8 @@ while [ $# -gt 0 ]; do
   esac
 done
 JOBS=${JOBS:-$(nproc)}
+# The build folder as an absolute path (a relative one is relative to the project root).
+BUILD_DIR=$(realpath -m "$BUILD")
 TARGETS=(track_csv shapes_json pts motion_json expression_json library_json library_csv video
          batch_manifest landmarks_csv shape_model_json eigenspace_json mouth_population_json)
 if [ -n "$ONLY" ]; then IFS=, read -r -a TARGETS <<< "$ONLY"; fi
@@ -56,22 +58,22 @@ if [ -z "$BIN" ]; then
   fi
 fi
 BIN=$(realpath "$BIN")
-SEEDS=$ROOT/$BUILD/fuzz-seeds
+SEEDS=$BUILD_DIR/fuzz-seeds
 bash "$ROOT/fuzz/make_seeds.sh" "$BIN" "$SEEDS"
 
 # --- run -----------------------------------------------------------------------------------------
-CORPUS=$ROOT/$BUILD/fuzz-corpus
-FINDINGS=$ROOT/$BUILD/fuzz-findings
-LOGS=$ROOT/$BUILD/fuzz-logs
+CORPUS=$BUILD_DIR/fuzz-corpus
+FINDINGS=$BUILD_DIR/fuzz-findings
+LOGS=$BUILD_DIR/fuzz-logs
 mkdir -p "$CORPUS" "$FINDINGS" "$LOGS"
-SUMMARY=$ROOT/$BUILD/fuzz-summary.txt
+SUMMARY=$BUILD_DIR/fuzz-summary.txt
 : > "$SUMMARY"
 failed=0
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 printf '%-16s %12s %9s %8s %s\n' target executions seconds corpus result | tee -a "$SUMMARY"
 for t in "${TARGETS[@]}"; do
-  exe=$ROOT/$BUILD/fuzz/fuzz_$t
+  exe=$BUILD_DIR/fuzz/fuzz_$t
   [ -x "$exe" ] || { echo "no fuzz target $t" >&2; exit 1; }
   mkdir -p "$CORPUS/$t" "$SEEDS/$t"
   # Video inputs are whole containers; for the text files libFuzzer picks the length from the seeds.
