@@ -40,7 +40,8 @@ JOBS=${JOBS:-$(nproc)}
 # The build folder as an absolute path (a relative one is relative to the project root).
 BUILD_DIR=$(realpath -m "$BUILD")
 TARGETS=(track_csv shapes_json pts motion_json expression_json library_json library_csv video
-         batch_manifest landmarks_csv shape_model_json eigenspace_json mouth_population_json)
+         batch_manifest landmarks_csv shape_model_json eigenspace_json mouth_population_json
+         shape_cascade)
 if [ -n "$ONLY" ]; then IFS=, read -r -a TARGETS <<< "$ONLY"; fi
 
 # --- build -------------------------------------------------------------------------------------
