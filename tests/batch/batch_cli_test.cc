@@ -263,8 +263,10 @@ TEST_F(BatchCli, AWorkerThatCrashesCostsOneItem) {
   const std::string cmd = Expcap() + " batch " + Q(Dir() / "good.csv") + " --db " + Q(db) +
                           " -o " + Q(out) + " --jobs 1";
   // The first item's log appears when its first step starts; the batch's only child then is the
-  // worker running it.
-  const auto crashed = RunCommand(cmd + " > /dev/null 2>&1 & p=$!; i=0; while [ ! -e " +
+  // worker running it. Under AddressSanitizer (the sanitizer stage) ASan's own SIGSEGV handler
+  // would turn the crash into a report and exit code 1: handle_segv=0 keeps it a crash there too.
+  const auto crashed = RunCommand("ASAN_OPTIONS=\"${ASAN_OPTIONS:+$ASAN_OPTIONS:}handle_segv=0\" " +
+                                  cmd + " > /dev/null 2>&1 & p=$!; i=0; while [ ! -e " +
                                   Q(out / "p0/happiness/c0.log") +
                                   " ] && [ $i -lt 600 ]; do sleep 0.02; i=$((i+1)); done; "
                                   "kill -SEGV $(ps -o pid= --ppid $p); wait $p; echo $?");
