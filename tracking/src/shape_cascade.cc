@@ -307,7 +307,8 @@ class CompiledReader {
   std::vector<T> Array(uint64_t count) {
     if (count > (size_ - pos_) / sizeof(T)) Fail("truncated");
     std::vector<T> v(static_cast<size_t>(count));
-    std::memcpy(v.data(), Take(v.size() * sizeof(T)), v.size() * sizeof(T));
+    // An empty array has no storage (data() may be null, which memcpy must not get).
+    if (!v.empty()) std::memcpy(v.data(), Take(v.size() * sizeof(T)), v.size() * sizeof(T));
     return v;
   }
   const char* Take(size_t n) {
