@@ -139,7 +139,10 @@ TEST(ShapeCascade, CompiledFileIsUsedOnlyForItsOwnModel) {
   std::ofstream(dir / "data" / "damaged.cascade", std::ios::binary)
       << small.Compiled(ShapeCascade::StampOf(dir / "damaged.dat")).substr(0, 500);
   ::setenv("EXPCAP_DATA_DIR", (dir / "data").c_str(), 1);
-  EXPECT_EQ(ShapeCascade::Load(dir / "mine.dat")->num_levels(), 1);
+  const auto mine = ShapeCascade::Load(dir / "mine.dat");
+  EXPECT_EQ(mine->num_levels(), 1);
+  // Its leaves read where the file is mapped: the same fits as the cascade it was written from.
+  for (const auto& [bgr, box] : Faces()) EXPECT_EQ(mine->Fit(bgr, box), small.Fit(bgr, box));
   EXPECT_EQ(ShapeCascade::Load(dir / "other.dat")->num_levels(), 15);
   EXPECT_EQ(ShapeCascade::Load(dir / "damaged.dat")->num_levels(), 15);
   ::unsetenv("EXPCAP_DATA_DIR");

@@ -8,7 +8,9 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <map>
@@ -380,9 +382,18 @@ ShapeCascade ShapeCascade::ParseCompiled(std::string_view bytes, const std::stri
   return FromCompiled(bytes.data(), bytes.size(), where, stamp);
 }
 
+void ShapeCascade::LeafDeleter::operator()(void* p) const {
+  if (mapped > 0) {
+    ::munmap(p, mapped);
+  } else {
+    std::free(p);
+  }
+}
+
 ShapeCascade ShapeCascade::FromCompiled(const char* data, size_t size, const std::string& where,
                                         SourceStamp* stamp,
-                                        const std::function<void(void*, size_t, size_t)>& read_leaves) {
+                                        const std::function<void(void*, size_t, size_t)>& read_leaves,
+                                        bool leaves_in_place) {
   if constexpr (std::endian::native != std::endian::little) {
     throw Error("compiled shape cascade '" + where + "': only little-endian machines read it");
   }
@@ -443,17 +454,23 @@ ShapeCascade ShapeCascade::FromCompiled(const char* data, size_t size, const std
   if (std::any_of(zeros, zeros + pad, [](char b) { return b != 0; })) in.Fail("bad padding");
   const size_t leaf_bytes = total_leaves * sizeof(float);
   if (in.left() != leaf_bytes) in.Fail(in.left() < leaf_bytes ? "truncated" : "trailing bytes");
-  c.leaf_arena_.reset(AllocateHuge(std::max<size_t>(leaf_bytes, 1)));
   const size_t offset = in.pos();
   const char* leaves = in.Take(leaf_bytes);
-  if (read_leaves) {
-    read_leaves(c.leaf_arena_.get(), offset, leaf_bytes);
+  const float* values = nullptr;
+  if (leaves_in_place) {
+    // The caller keeps `data` mapped for the cascade's life (floats: offset is a multiple of 64).
+    values = reinterpret_cast<const float*>(leaves);
   } else {
-    std::memcpy(c.leaf_arena_.get(), leaves, leaf_bytes);
+    c.leaf_arena_.reset(AllocateHuge(std::max<size_t>(leaf_bytes, 1)));
+    if (read_leaves) {
+      read_leaves(c.leaf_arena_.get(), offset, leaf_bytes);
+    } else {
+      std::memcpy(c.leaf_arena_.get(), leaves, leaf_bytes);
+    }
+    values = static_cast<const float*>(c.leaf_arena_.get());
   }
   // Leaf values bounded (|v| <= 1 box: dlib's are far smaller), so that no level's sum of up to
   // 100000 trees leaves the float range, whatever a damaged file holds.
-  const float* values = static_cast<const float*>(c.leaf_arena_.get());
   if (!std::all_of(values, values + total_leaves, [](float v) { return std::abs(v) <= 1.f; })) {
     in.Fail("leaf value out of range");
   }
@@ -488,8 +505,68 @@ ShapeCascade ShapeCascade::Truncated(int levels, int trees) const {
   return c;
 }
 
+namespace {
+
+// A read-only private mapping of a whole file at a 2 MB-aligned address, advised for huge pages:
+// the page cache holds a file written in one piece (the build's expcap_write_cascade) or read
+// through such a mapping in 2 MB folios at 2 MB file offsets, which the kernel then maps with one
+// page-table entry each (FilePmdMapped), as it would anonymous huge pages. nullptr on failure.
+void* MapFileAligned(int fd, size_t size) {
+  constexpr size_t kHuge = size_t{2} << 20;
+  const size_t page = static_cast<size_t>(::sysconf(_SC_PAGESIZE));
+  const size_t len = (size + page - 1) / page * page;
+  void* reserved = ::mmap(nullptr, len + kHuge, PROT_NONE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE,
+                          -1, 0);
+  if (reserved == MAP_FAILED) return nullptr;
+  const uintptr_t start = reinterpret_cast<uintptr_t>(reserved);
+  const uintptr_t aligned = (start + kHuge - 1) & ~(kHuge - 1);
+  if (aligned > start) ::munmap(reserved, aligned - start);
+  if (start + kHuge > aligned) {
+    ::munmap(reinterpret_cast<void*>(aligned + len), start + kHuge - aligned);
+  }
+  void* p = ::mmap(reinterpret_cast<void*>(aligned), size, PROT_READ, MAP_PRIVATE | MAP_FIXED, fd, 0);
+  if (p == MAP_FAILED) {
+    ::munmap(reinterpret_cast<void*>(aligned), len);
+    return nullptr;
+  }
+  ::madvise(p, size, MADV_HUGEPAGE);  // advice only
+  return p;
+}
+
+// The bytes of the mapping that starts at `addr` that the kernel maps with 2 MB entries
+// (FilePmdMapped in /proc/self/smaps); 0 when there are none or /proc says nothing.
+size_t PmdMappedBytes(const void* addr) {
+  std::FILE* f = std::fopen("/proc/self/smaps", "r");
+  if (f == nullptr) return 0;
+  char head[32];
+  std::snprintf(head, sizeof head, "%lx-", static_cast<unsigned long>(reinterpret_cast<uintptr_t>(addr)));
+  char line[512];
+  bool in_vma = false;
+  size_t bytes = 0;
+  while (std::fgets(line, sizeof line, f) != nullptr) {
+    if (!in_vma) {
+      in_vma = std::strncmp(line, head, std::strlen(head)) == 0;
+    } else if (std::strncmp(line, "FilePmdMapped:", 14) == 0) {
+      bytes = std::strtoull(line + 14, nullptr, 10) * 1024;
+      break;
+    } else if (std::strncmp(line, "VmFlags:", 8) == 0) {
+      break;  // the mapping's last line
+    }
+  }
+  std::fclose(f);
+  return bytes;
+}
+
+}  // namespace
+
 // The compiled file made for `model` by the build (or installed), if there is one with the
-// model's stamp: <stem>.cascade in the build's models folder or the data search path.
+// model's stamp: <stem>.cascade in the build's models folder or the data search path. Its leaves
+// are used in place, from the page cache, when the kernel maps them in 2 MB pages (or the file
+// is small); else they are copied into a block of fresh huge pages as before. The copy costs
+// the kernel zeroing 66 MB of huge pages first: 0.05-0.7 s of system time a run on the
+// development VM (perf: clear_page_erms under do_huge_pmd_anonymous_page, 21 % of a one-thread
+// `expcap track` of the dev slice), the mapping ~1 ms, and it is shared by every process
+// that runs at once (batch workers).
 std::shared_ptr<const ShapeCascade> ShapeCascade::LoadCompiledFor(const std::filesystem::path& model) {
   SourceStamp want;
   try {
@@ -500,40 +577,54 @@ std::shared_ptr<const ShapeCascade> ShapeCascade::LoadCompiledFor(const std::fil
   std::vector<std::filesystem::path> dirs = {EXPCAP_BUILD_MODELS_DIR};
   for (const auto& dir : DataSearchPath()) dirs.push_back(dir);
   const std::string name = model.stem().string() + ".cascade";
+  // Below this size 4 kB pages cost a fit little (the TLB covers a few MB).
+  constexpr size_t kSmall = size_t{4} << 20;
   for (const auto& dir : dirs) {
     const std::filesystem::path file = dir / name;
     const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0) continue;
     struct stat st {};
-    void* map = MAP_FAILED;
-    if (::fstat(fd, &st) == 0 && st.st_size >= 40) {
-      map = ::mmap(nullptr, static_cast<size_t>(st.st_size), PROT_READ, MAP_PRIVATE, fd, 0);
-    }
+    void* map = nullptr;
+    if (::fstat(fd, &st) == 0 && st.st_size >= 40) map = MapFileAligned(fd, static_cast<size_t>(st.st_size));
     std::shared_ptr<const ShapeCascade> c;
-    if (map != MAP_FAILED) {
+    if (map != nullptr) {
+      const size_t size = static_cast<size_t>(st.st_size);
+      bool keep_map = false;
       try {
         // The stamp first: a file made from another model is skipped without reading on.
         SourceStamp got;
         std::memcpy(&got.size, static_cast<const char*>(map) + 24, sizeof got.size);
         std::memcpy(&got.mtime_ns, static_cast<const char*>(map) + 32, sizeof got.mtime_ns);
         if (got.size == want.size && got.mtime_ns == want.mtime_ns) {
-          const auto read_leaves = [&](void* to, size_t offset, size_t bytes) {
-            size_t done = 0;
-            while (done < bytes) {
-              const ssize_t n = ::pread(fd, static_cast<char*>(to) + done, bytes - done,
-                                        static_cast<off_t>(offset + done));
-              if (n <= 0) throw Error("cannot read '" + file.string() + "'");
-              done += static_cast<size_t>(n);
-            }
-          };
-          c = std::make_shared<const ShapeCascade>(
-              FromCompiled(static_cast<const char*>(map), static_cast<size_t>(st.st_size),
-                           file.string(), nullptr, read_leaves));
+#ifdef MADV_POPULATE_READ
+          ::madvise(map, size, MADV_POPULATE_READ);  // every page now (failure: on first use)
+#endif
+          const size_t whole = size / (size_t{2} << 20) * (size_t{2} << 20);
+          if (size < kSmall || PmdMappedBytes(map) + (whole / 10) >= whole) {
+            ShapeCascade in_place = FromCompiled(static_cast<const char*>(map), size, file.string(),
+                                                 nullptr, {}, /*leaves_in_place=*/true);
+            in_place.leaf_arena_ = std::unique_ptr<void, LeafDeleter>(map, LeafDeleter{size});
+            keep_map = true;
+            c = std::make_shared<const ShapeCascade>(std::move(in_place));
+          } else {
+            const auto read_leaves = [&](void* to, size_t offset, size_t bytes) {
+              size_t done = 0;
+              while (done < bytes) {
+                const ssize_t n = ::pread(fd, static_cast<char*>(to) + done, bytes - done,
+                                          static_cast<off_t>(offset + done));
+                if (n <= 0) throw Error("cannot read '" + file.string() + "'");
+                done += static_cast<size_t>(n);
+              }
+            };
+            c = std::make_shared<const ShapeCascade>(
+                FromCompiled(static_cast<const char*>(map), size, file.string(), nullptr, read_leaves));
+          }
         }
       } catch (const Error&) {
         // Damaged: parse dlib's file instead.
+        c.reset();
       }
-      ::munmap(map, static_cast<size_t>(st.st_size));
+      if (!keep_map) ::munmap(map, size);
     }
     ::close(fd);
     if (c) return c;

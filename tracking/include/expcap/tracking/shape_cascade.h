@@ -67,12 +67,15 @@ class ShapeCascade {
  private:
   class Reader;
   static ShapeCascade Read(Reader& in);
-  // `data` holds the file's `size` bytes; the leaves (the last 65 MB) are copied into place by
-  // `read_leaves(destination, offset, bytes)` when given (Load: from the file, so that the
-  // mapping's leaf pages are never touched and counted twice), else from `data`.
+  // `data` holds the file's `size` bytes. The leaves (the last 65 MB) are used where they are
+  // when `leaves_in_place` (Load: `data` is the file mapped in huge pages, which the caller then
+  // makes the cascade's leaf_arena_), else copied into a huge-page block by
+  // `read_leaves(destination, offset, bytes)` when given (from the file, so that the mapping's
+  // leaf pages are never touched and counted twice), else from `data`.
   static ShapeCascade FromCompiled(
       const char* data, size_t size, const std::string& where, SourceStamp* stamp,
-      const std::function<void(void*, size_t, size_t)>& read_leaves = {});
+      const std::function<void(void*, size_t, size_t)>& read_leaves = {},
+      bool leaves_in_place = false);
   static std::shared_ptr<const ShapeCascade> LoadCompiledFor(const std::filesystem::path& model);
   // A split node. The feature pixels are whole intensities (0-255, 0 outside the image), so
   // dlib's test `f[idx1] - f[idx2] > thresh` (float) is exactly `diff > floor(thresh)` on
@@ -96,14 +99,18 @@ class ShapeCascade {
   };
   void RunLevels(const cv::Mat& image, const cv::Rect& box, std::vector<float>& shape) const;
 
-  // All levels' leaves in one block of transparent huge pages (2 MB, madvise): a fit reads one
-  // leaf of 544 B from each of its 7500 trees, scattered over 65 MB, and with 4 kB pages nearly
-  // every read was a TLB miss on top of a cache miss (perf: 60 % of the cascade's samples on its
+  // All levels' leaves in one block of transparent huge pages (2 MB): a fit reads one leaf of
+  // 544 B from each of its 7500 trees, scattered over 65 MB, and with 4 kB pages nearly every
+  // read was a TLB miss on top of a cache miss (perf: 60 % of the cascade's samples on its
   // prefetches). One block, not one per level, so that at most one 2 MB page is part-used.
-  struct FreeDeleter {
-    void operator()(void* p) const { std::free(p); }
+  // Either memory of the process's own (std::aligned_alloc, madvise(MADV_HUGEPAGE); `mapped` 0)
+  // or the compiled file itself mapped read-only (`mapped` bytes, munmap): the page cache's own
+  // 2 MB folios, which cost no copy and no zeroing of fresh huge pages (Load, LoadCompiledFor).
+  struct LeafDeleter {
+    size_t mapped;  // 0 (value-initialised by unique_ptr): aligned_alloc
+    void operator()(void* p) const;
   };
-  std::unique_ptr<void, FreeDeleter> leaf_arena_;
+  std::unique_ptr<void, LeafDeleter> leaf_arena_;
   int num_parts_ = 0;
   std::vector<float> mean_;  // x0, y0, ... normalised frame
   std::vector<Level> levels_;
