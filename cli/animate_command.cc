@@ -12,8 +12,6 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "caricature_cli.h"
 #include "cli_util.h"
 #include "commands.h"
@@ -22,6 +20,7 @@
 #include "expcap/animation/render.h"
 #include "expcap/base/error.h"
 #include "expcap/capture/image_folder_source.h"
+#include "expcap/capture/image_io.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/library/library.h"
 #include "expcap/normalize/motion.h"
@@ -44,7 +43,7 @@ struct AnimateArgs {
 // The photograph FACE's points are on: an image, or a video (its first frame, where a track
 // starts).
 cv::Mat ReadPhoto(const std::string& path) {
-  cv::Mat photo = cv::imread(path, cv::IMREAD_COLOR);
+  cv::Mat photo = capture::ReadImage(path, cv::IMREAD_COLOR);
   if (!photo.empty()) return photo;
   try {
     auto source = capture::OpenFrameSource(path);

@@ -15,12 +15,12 @@
 #include <vector>
 
 #include <opencv2/core/utils/logger.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "caricature_cli.h"
 #include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/error.h"
+#include "expcap/capture/image_io.h"
 #include "expcap/caricature/caricature.h"
 #include "expcap/caricature/eigenspace.h"
 #include "expcap/landmarks/image_landmarks.h"
@@ -55,7 +55,7 @@ struct CaricatureArgs {
 
 cv::Mat ReadImage(const fs::path& path, const std::string& option) {
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
-  const cv::Mat bgr = cv::imread(path.string(), cv::IMREAD_COLOR);
+  const cv::Mat bgr = capture::ReadImage(path, cv::IMREAD_COLOR);
   Require(!bgr.empty(), option + " " + path.string() + ": cannot read the image");
   return bgr;
 }

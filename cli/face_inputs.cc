@@ -4,10 +4,10 @@
 #include <memory>
 
 #include <opencv2/core/utils/logger.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "cli_util.h"
 #include "expcap/base/error.h"
+#include "expcap/capture/image_io.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/landmarks/image_landmarks.h"
 
@@ -38,7 +38,7 @@ FaceInputs ReadFaceInputs(const std::vector<std::string>& inputs, const FaceInpu
     const std::string ext = LowerExtension(file);
     if (IsImagePath(file)) {
       cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
-      const cv::Mat bgr = cv::imread(file.string(), cv::IMREAD_COLOR);
+      const cv::Mat bgr = capture::ReadImage(file, cv::IMREAD_COLOR);
       Require(!bgr.empty(), "cannot read image '" + file.string() + "'");
       if (!detector) detector = std::make_unique<tracking::FaceLandmarkDetector>(options.detector);
       const auto found = detector->DetectLargest(bgr);

@@ -12,13 +12,13 @@
 #include <vector>
 
 #include <opencv2/core/utils/logger.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
+#include "expcap/capture/image_io.h"
 #include "expcap/landmarks/image_landmarks.h"
 #include "expcap/landmarks/scheme.h"
 #include "expcap/tracking/face_detector.h"
@@ -66,7 +66,7 @@ void WriteOverlay(const fs::path& path, const cv::Mat& bgr, const std::optional<
                 0.8 * scale, cv::Scalar(0, 0, 255), static_cast<int>(std::lround(2 * scale)));
   }
   std::vector<unsigned char> png;
-  Require(cv::imencode(".png", canvas, png), "cannot encode overlay for '" + path.string() + "'");
+  Require(capture::EncodeImage(".png", canvas, png), "cannot encode overlay for '" + path.string() + "'");
   WriteFileAtomically(path, std::string(png.begin(), png.end()));
 }
 
@@ -90,7 +90,7 @@ void RunLandmarks(const LandmarksArgs& args, const GlobalFlags& flags) {
   int64_t with_face = 0, unreadable = 0, done = 0;
   for (const fs::path& image : images) {
     std::error_code ec;
-    const cv::Mat bgr = fs::is_regular_file(image, ec) ? cv::imread(image.string(), cv::IMREAD_COLOR) : cv::Mat();
+    const cv::Mat bgr = fs::is_regular_file(image, ec) ? capture::ReadImage(image, cv::IMREAD_COLOR) : cv::Mat();
     std::optional<tracking::Detection> found;
     if (bgr.empty()) {
       const std::string why = fs::exists(image, ec) ? "unreadable or not an image" : "no such file";

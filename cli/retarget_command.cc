@@ -9,7 +9,6 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "cli_util.h"
@@ -17,6 +16,7 @@
 #include "expcap/averaging/retarget.h"
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
+#include "expcap/capture/image_io.h"
 #include "expcap/capture/video_writer.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/library/library.h"
@@ -118,7 +118,7 @@ void WriteOverlay(const landmarks::ShapeSequence& seq, const landmarks::Shape& n
       if (d > best) best = d, furthest = k;
     }
     std::vector<uchar> bytes;
-    Require(cv::imencode(ext, renderer.Render(seq.frames[furthest].shape, furthest, seq.frames.size()), bytes),
+    Require(capture::EncodeImage(ext, renderer.Render(seq.frames[furthest].shape, furthest, seq.frames.size()), bytes),
             path.string() + ": cannot encode the overlay image");
     WriteFileAtomically(path, std::string(bytes.begin(), bytes.end()));
     return;

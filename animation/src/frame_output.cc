@@ -8,10 +8,9 @@
 #include <system_error>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
+#include "expcap/capture/image_io.h"
 #include "expcap/capture/video_writer.h"
 
 namespace expcap::animation {
@@ -81,7 +80,7 @@ void WriteFrames(const FrameRenderer& render, int count, double fps,
                                                    (ec ? " (" + ec.message() + ")" : ""));
   for (int k = 0; k < count; ++k) {
     std::vector<uchar> png;
-    Require(cv::imencode(".png", render(k), png), "cannot encode frame " + std::to_string(k + 1));
+    Require(capture::EncodeImage(".png", render(k), png), "cannot encode frame " + std::to_string(k + 1));
     WriteFileAtomically(path / FrameFileName(k), std::string(png.begin(), png.end()));
     ReportProgress(progress, k + 1, count);
   }

@@ -16,12 +16,12 @@
 #include <thread>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
 #include "expcap/base/sha256.h"
 #include "expcap/capture/image_folder_source.h"
+#include "expcap/capture/image_io.h"
 #include "expcap/capture/video_reader.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/library/library.h"
@@ -397,7 +397,7 @@ class ItemRunner {
                        item_.video.string());
     if (apex->success && apex->shape.AllFinite()) viz::DrawShape(frame.bgr, apex->shape);
     std::vector<uchar> jpeg;
-    Require(cv::imencode(".jpg", frame.bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 85}),
+    Require(capture::EncodeImage(".jpg", frame.bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 85}),
             "cannot encode the apex frame");
     WriteFileAtomically(p_.thumbnail, std::string(jpeg.begin(), jpeg.end()));
     LogStepTime("thumbnail");

@@ -5,9 +5,8 @@
 #include <cmath>
 #include <system_error>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "expcap/base/error.h"
+#include "expcap/capture/image_io.h"
 #include "expcap/capture/video_reader.h"
 
 namespace expcap::capture {
@@ -49,7 +48,7 @@ ImageFolderSource::ImageFolderSource(const std::filesystem::path& folder,
   std::sort(files_.begin(), files_.end());
 
   // Size and format from the first image; every later image must match it (checked in Read).
-  const cv::Mat first = cv::imread(files_.front().string(), cv::IMREAD_COLOR);
+  const cv::Mat first = ReadImage(files_.front(), cv::IMREAD_COLOR);
   if (first.empty())
     throw Error("cannot read image " + files_.front().string() + ": not a readable image");
   info_.path = folder.string();
@@ -68,7 +67,7 @@ bool ImageFolderSource::Read(Frame* frame) {
   // Consumed even when unreadable: a caller that catches the Error moves on to the next image.
   const size_t index = next_++;
   const auto& file = files_[index];
-  cv::Mat bgr = cv::imread(file.string(), cv::IMREAD_COLOR);
+  cv::Mat bgr = ReadImage(file, cv::IMREAD_COLOR);
   if (bgr.empty()) throw Error("cannot read image " + file.string() + ": not a readable image");
   if (bgr.cols != info_.width || bgr.rows != info_.height) {
     throw Error("image " + file.string() + " is " + std::to_string(bgr.cols) + "x" +
