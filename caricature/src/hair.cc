@@ -148,13 +148,15 @@ cv::Mat NearestDistance(const cv::Mat& lab, const std::vector<Feature>& centres)
 }
 
 // The kRegions rule (see hair.h): the hair of the head region as the pixels nearer the hair's
-// colour clusters than the background's and the skin's. False when the photograph shows too little
-// background outside the head to model it.
+// colour clusters than the background's and the skin's. The hair's clusters are learned at the
+// hairline found above the forehead (and the rim over the brows), then from the rim beside the
+// temples where it looks like that hair; the hairline band joins `rim` as an anchor of the
+// components kept. False when the photograph shows too little background outside the head to
+// model it.
 bool RegionsHair(const cv::Mat& image_bgr, const cv::Mat& work, const Affine2d& work_from_image,
                  const cv::Mat& face_mask, const cv::Mat& skin_area, const cv::Mat& skin,
-                 const cv::Mat& region,
-                 const cv::Mat& rim, const Vec& centre_work, double rx, double ry,
-                 const HairOptions& o, cv::Mat* hair) {
+                 const cv::Mat& region, cv::Mat* rim, int brow_x0, int brow_x1,
+                 const Vec& centre_work, double rx, double ry, const HairOptions& o, cv::Mat* hair) {
   const double u = o.work_iod_px;
   // Background samples from the photograph's border strips (top, left, right, inside the black
   // bars), each resampled to at most the work raster's resolution: memory and time bounded by the
@@ -194,7 +196,7 @@ bool RegionsHair(const cv::Mat& image_bgr, const cv::Mat& work, const Affine2d& 
     }
   }
   if (static_cast<int>(background.size()) < o.min_background_samples) return false;
-  const std::vector<Feature> bg = Clusters(background, 6, 0.02);
+  std::vector<Feature> bg = Clusters(background, 6, 0.02);
 
   const cv::Mat lab = Features(work, u, o);
   // Skin: the classified skin inside the face outline away from the brows, eyes, nostrils and lips
@@ -213,20 +215,134 @@ bool RegionsHair(const cv::Mat& image_bgr, const cv::Mat& work, const Affine2d& 
       }
     }
   }
-  const std::vector<Feature> sk = Clusters(skin_samples, 2, 0.15);
-  const cv::Mat d_bg = NearestDistance(lab, bg), d_skin = NearestDistance(lab, sk);
-  // Hair seeds: on the rim, far from the background and from the skin.
+  std::vector<Feature> sk = Clusters(skin_samples, 2, 0.15);
+  cv::Mat d_bg = NearestDistance(lab, bg);
+  // The background grown inwards: the border's shades change towards the head (vignetting, a
+  // shadow, a room's corner), so the pixels of the head region farther than
+  // `background_clearance` IOD from the face outline and within seed_distance of the background
+  // join its samples, twice; the wall next to the head is then modelled by its own shade. Hair
+  // there is of other colours (or not separable by colour at all).
+  {
+    cv::Mat not_face, from_face;
+    cv::bitwise_not(face_mask, not_face);
+    cv::distanceTransform(not_face, from_face, cv::DIST_L2, 3);
+    const float clearance = static_cast<float>(o.background_clearance * u);
+    for (int pass = 0; pass < 2; ++pass) {
+      std::vector<Feature> grown = background;
+      for (int y = 0; y < work.rows; y += 2) {
+        for (int x = 0; x < work.cols; x += 2) {
+          if (region.at<uint8_t>(y, x) && from_face.at<float>(y, x) > clearance &&
+              d_bg.at<float>(y, x) < o.seed_distance) {
+            grown.push_back(lab.at<Feature>(y, x));
+          }
+        }
+      }
+      bg = Clusters(grown, 6, 0.02);
+      d_bg = NearestDistance(lab, bg);
+    }
+  }
+  cv::Mat d_skin = NearestDistance(lab, sk);
+  auto is_seed = [&](int y, int x) {
+    return region.at<uint8_t>(y, x) && d_bg.at<float>(y, x) > o.seed_distance &&
+           d_skin.at<float>(y, x) > o.seed_distance;
+  };
+  // The hairline: in every column over the brows, going up from the face outline, the first pixel
+  // that is far from the skin and differs by more than seed_distance from the pixel
+  // `hairline_step` IOD below it (forehead skin shades smoothly, even where a highlight takes it
+  // away from the skin's clusters; the hairline is an edge). Within `hairline_band` IOD above it
+  // hair is surest: the rim band stops short of a high forehead's hairline, and beside the temples
+  // it reaches the background, whose shade next to the head (vignetting, a shadow, a lit corner)
+  // may be far from the border's.
+  cv::Mat hairline(work.size(), CV_8U, cv::Scalar(0)), forehead(work.size(), CV_8U, cv::Scalar(0));
+  const int step = std::max(1, static_cast<int>(std::lround(o.hairline_step * u)));
+  const int band_px = std::max(1, static_cast<int>(std::lround(o.hairline_band * u)));
+  const int reach = static_cast<int>(std::lround(o.hairline_reach * u));
+  for (int x = std::max(0, brow_x0); x <= std::min(work.cols - 1, brow_x1); ++x) {
+    int top = -1;
+    for (int y = 0; y < work.rows; ++y) {
+      if (face_mask.at<uint8_t>(y, x)) {
+        top = y;
+        break;
+      }
+    }
+    if (top < 0) continue;
+    for (int y = top - 1; y >= std::max(0, top - reach); --y) {
+      if (!region.at<uint8_t>(y, x)) break;
+      const int below = std::min(top, y + step);
+      if (d_skin.at<float>(y, x) <= o.seed_distance ||
+          (y < top - 1 && cv::norm(lab.at<Feature>(y, x) - lab.at<Feature>(below, x)) <= o.seed_distance)) {
+        continue;
+      }
+      // The band ends at the next edge (short hair's top against the background): its pixels stay
+      // within seed_distance of the hair a step above the hairline.
+      const Feature inside = lab.at<Feature>(std::max(0, y - step), x);
+      for (int yy = y; yy >= std::max(0, y - band_px); --yy) {
+        if (!region.at<uint8_t>(yy, x) ||
+            (yy < y - step && cv::norm(lab.at<Feature>(yy, x) - inside) > o.seed_distance)) {
+          break;
+        }
+        hairline.at<uint8_t>(yy, x) = 255;
+      }
+      for (int yy = y + 1; yy < top; ++yy) forehead.at<uint8_t>(yy, x) = 255;
+      break;
+    }
+  }
+  // The forehead the walks crossed is skin too, lit otherwise than the cheeks (from above, a
+  // highlight): the skin's colours are learned again with it, so the forehead next to the hairline
+  // is not taken for hair. Only its smooth pixels (texture at most twice the skin's): a fringe of
+  // hair of the skin's colour is crossed too, but strands are rough.
+  float smooth_below = 0;
+  for (const Feature& c : sk) smooth_below = std::max(smooth_below, 2.0f * c[3]);
+  if (cv::countNonZero(forehead) > 0) {
+    for (int y = 0; y < work.rows; ++y) {
+      for (int x = 0; x < work.cols; ++x) {
+        if (forehead.at<uint8_t>(y, x) && lab.at<Feature>(y, x)[3] <= smooth_below) {
+          skin_samples.push_back(lab.at<Feature>(y, x));
+        }
+      }
+    }
+    sk = Clusters(skin_samples, 3, 0.1);
+    d_skin = NearestDistance(lab, sk);
+  }
+  // Hair seeds: far from the background and from the skin, at the hairline and on the rim over the
+  // brows; on the whole rim only when these show too few (no hair on top: a bald head, a scarf;
+  // hair hanging from the sides).
+  const double min_seeds = std::max(1.0, o.min_hair_seeds * u * u);
   std::vector<Feature> seeds;
   for (int y = 0; y < work.rows; ++y) {
     for (int x = 0; x < work.cols; ++x) {
-      if (region.at<uint8_t>(y, x) && rim.at<uint8_t>(y, x) && d_bg.at<float>(y, x) > o.seed_distance &&
-          d_skin.at<float>(y, x) > o.seed_distance) {
-        seeds.push_back(lab.at<Feature>(y, x));
+      const bool over_brows = x >= brow_x0 && x <= brow_x1 && rim->at<uint8_t>(y, x);
+      if ((hairline.at<uint8_t>(y, x) || over_brows) && is_seed(y, x)) seeds.push_back(lab.at<Feature>(y, x));
+    }
+  }
+  if (static_cast<double>(seeds.size()) >= min_seeds) {
+    // The rest of the rim (beside the temples: hair hanging down, or the background next to the
+    // head) adds the seeds nearer the hairline's colours than the background's.
+    const std::vector<Feature> top = Clusters(seeds, 3, 0.05);
+    for (int y = 0; y < work.rows; ++y) {
+      for (int x = 0; x < work.cols; ++x) {
+        const bool over_brows = x >= brow_x0 && x <= brow_x1;
+        if (over_brows || !rim->at<uint8_t>(y, x) || !is_seed(y, x)) continue;
+        const Feature& f = lab.at<Feature>(y, x);
+        double nearest = std::numeric_limits<double>::max();
+        for (const Feature& c : top) nearest = std::min(nearest, cv::norm(f - c));
+        if (nearest < d_bg.at<float>(y, x)) seeds.push_back(f);
+      }
+    }
+  } else {
+    seeds.clear();
+    for (int y = 0; y < work.rows; ++y) {
+      for (int x = 0; x < work.cols; ++x) {
+        if ((rim->at<uint8_t>(y, x) || hairline.at<uint8_t>(y, x)) && is_seed(y, x)) {
+          seeds.push_back(lab.at<Feature>(y, x));
+        }
       }
     }
   }
+  // Hair found at the hairline anchors it as the rim does (a component kept must touch either).
+  *rim |= hairline & region;
   hair->setTo(0);
-  if (static_cast<double>(seeds.size()) < std::max(1.0, o.min_hair_seeds * u * u)) return true;  // no hair
+  if (static_cast<double>(seeds.size()) < min_seeds) return true;  // no hair
   const std::vector<Feature> hc = Clusters(seeds, 3, 0.05);
   const cv::Mat d_hair = NearestDistance(lab, hc);
   for (int y = 0; y < work.rows; ++y) {
@@ -288,6 +404,10 @@ void HairOptions::Check() const {
           "hair options: texture_weight must be in [0, 10]");
   Require(std::isfinite(seed_distance) && seed_distance > 0 && seed_distance <= 200,
           "hair options: seed_distance must be in (0, 200] Lab units");
+  positive(hairline_step, "hairline_step", 0.5);
+  positive(background_clearance, "background_clearance", 4);
+  positive(hairline_band, "hairline_band", 1);
+  positive(hairline_reach, "hairline_reach", 4);
   Require(std::isfinite(min_hair_seeds) && min_hair_seeds >= 0 && min_hair_seeds <= 10,
           "hair options: min_hair_seeds must be in [0, 10] IOD^2");
   skin.Check();
@@ -338,9 +458,13 @@ HairLayer ExtractHair(const cv::Mat& image_bgr, const Shape& face, const HairOpt
     for (int c = 0; c < 3; ++c) m.at<double>(r, c) = work_from_image(r, c);
   }
   cv::warpAffine(image_bgr, work, m, work_size, cv::INTER_AREA, cv::BORDER_REPLICATE);
-  // Pixels that came from outside the photograph are never hair.
+  // Pixels that came from outside the photograph's picture are never hair: neither the border
+  // replicated nor black bars around the picture (a portrait video letterboxed into a landscape
+  // frame), dark and next to the head.
+  cv::Mat picture_mask(image_bgr.size(), CV_8U, cv::Scalar(0));
+  picture_mask(capture::PictureArea(image_bgr)).setTo(255);
   cv::Mat inside_photo;
-  cv::warpAffine(cv::Mat(image_bgr.size(), CV_8U, cv::Scalar(255)), inside_photo, m, work_size,
+  cv::warpAffine(picture_mask, inside_photo, m, work_size,
                  cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
 
   // Face outline: the jaw, then the brows from image-right to image-left lifted by the clearance.
@@ -424,8 +548,16 @@ HairLayer ExtractHair(const cv::Mat& image_bgr, const Shape& face, const HairOpt
     cv::dilate(features, features, Disc(0.08 * u));
     cv::Mat skin_area = face_mask.clone();
     skin_area.setTo(0, features);
-    if (!RegionsHair(image_bgr, work, work_from_image, face_mask, skin_area, skin, region, rim, centre_work,
-                     rx, ry, o, &hair)) {
+    int brow_x0 = work.cols, brow_x1 = -1;
+    for (Part part : {Part::kBrowLeft, Part::kBrowRight}) {
+      for (int i : landmarks::PartPoints(part)) {
+        const double bx = to_work(face[i]).x();
+        brow_x0 = std::min(brow_x0, static_cast<int>(std::floor(bx)));
+        brow_x1 = std::max(brow_x1, static_cast<int>(std::ceil(bx)));
+      }
+    }
+    if (!RegionsHair(image_bgr, work, work_from_image, face_mask, skin_area, skin, region, &rim, brow_x0,
+                     brow_x1, centre_work, rx, ry, o, &hair)) {
       rule = HairRule::kDark;  // too few background pixels to model (a close-up)
     }
   }

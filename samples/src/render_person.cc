@@ -162,7 +162,9 @@ PersonImages RenderPersonImages(const Person& person, const TextureFrame& tf) {
   const cv::Point2d jaw_l = jaw.front(), jaw_r = jaw.back();
   const double jaw_half = 0.5 * (jaw_r.x - jaw_l.x);
   const double jaw_top_y = 0.5 * (jaw_l.y + jaw_r.y);
-  const double hairline_u = rng.uniform(0.72, 0.92);  // forehead height above the eyes, IOD
+  const double drawn_hairline_u = rng.uniform(0.72, 0.92);
+  // Forehead height above the eyes, IOD.
+  const double hairline_u = look.forehead_height > 0 ? look.forehead_height : drawn_hairline_u;
   // Face outline: the jaw, then a forehead arc that runs under the hair.
   std::vector<cv::Point2d> face_outline = CatmullRom(jaw, 4, false);
   for (int k = 1; k < 24; ++k) {

@@ -6,3 +6,5 @@ expcap_add_test(caricature eigenspace SRCS eigenspace_test.cc
   LINK expcap::caricature expcap::samples expcap::normalize)
 expcap_add_test(caricature caricature SRCS caricature_test.cc
   LINK expcap::caricature expcap::samples)
+expcap_add_test(caricature hair_real SRCS hair_real_test.cc
+  LINK expcap::caricature expcap::capture expcap::tracking)

@@ -159,10 +159,31 @@ TEST(ExtractHair, GeneratedPeopleOnTheirOwnBackgrounds) {
   const double median = 0.5 * (sorted[9] + sorted[10]);
   std::printf("hair IoU over 20 generated people on their own backgrounds: median %.3f, min %.3f, %d above 0.7\n",
               median, sorted[0], static_cast<int>(good));
-  // Measured 0.91 / 0.85 (the darkness rule: 0.10, 2 of 20 above 0.7).
+  // Measured 0.92 / 0.80 (session 5's rule learning the hair on the rim alone: 0.91 / 0.85; the
+  // darkness rule: 0.10, 2 of 20 above 0.7).
   EXPECT_GT(median, 0.85);
   EXPECT_GT(sorted[0], 0.75);
   EXPECT_EQ(good, 20);
+}
+
+// A high forehead: the hairline 1.15-1.25 IOD above the eyes (the generator's own 0.72-0.92), so
+// the forehead's skin lies between the face outline's rim and the hair. The hair is found above
+// it, not only where the rim reaches it beside the temples.
+TEST(ExtractHair, HairAboveAHighForeheadIsFound) {
+  std::vector<double> ious;
+  for (int id = 0; id < 8; ++id) {
+    samples::Person person = samples::MakePerson(id, 500 + static_cast<uint64_t>(id));
+    person.look.forehead_height = 1.15 + 0.1 * (id % 2);
+    const Portrait portrait = Render(person);
+    const HairLayer hair = ExtractHair(portrait.frame, portrait.truth);
+    ious.push_back(IoU(Rasterise(hair, landmarks::IdentityAffine(), portrait.frame.size()), portrait.true_hair));
+    std::printf("person %d (forehead %.2f IOD): hair IoU %.3f\n", id, person.look.forehead_height, ious.back());
+  }
+  std::sort(ious.begin(), ious.end());
+  std::printf("high foreheads: median IoU %.3f, min %.3f\n", 0.5 * (ious[3] + ious[4]), ious[0]);
+  // Measured 0.90 / 0.86 (learning the hair on the rim alone: 0.90 / 0.73).
+  EXPECT_GT(0.5 * (ious[3] + ious[4]), 0.85);
+  EXPECT_GT(ious[0], 0.8);
 }
 
 TEST(ExtractHair, RefusesBadInput) {

@@ -5,16 +5,20 @@
 // The image is resampled into a face-aligned work raster (the outer eye corners fix position,
 // rotation and scale). The default rule (kRegions) models three colour classes in CIE Lab: the
 // background from the photograph's border (top and sides, inside any black bars, outside the head
-// region), the skin from the face (capture's colour segmentation inside the face outline, paper 6.1
-// step 1), and the hair from what near the face's upper rim is far from both; every pixel of the
-// head region takes the nearest class. So dark hair on a dark background, light hair on a light
-// one and brown hair of skin's chroma are told apart by colour and brightness together, not by
-// darkness alone. The older rules stay options: kDark (darker than the skin by `dark_fraction`:
-// the paper's "dark region around the head", takes a dark background for hair) and kGrabCut
-// (colour mixtures of hair against the background around the head, slower). Components touching
-// the upper rim of the face are kept, cleaned morphologically. Not separable by any of them: hair
-// of the background's own colour right next to the head, hair of the skin's own colour and
-// brightness.
+// region), grown inwards through the head region's pixels of its shades away from the face (a wall
+// shaded towards the head is still background); the skin from the face (capture's colour
+// segmentation inside the face outline, paper 6.1 step 1) and the forehead below the hairline; the
+// hair from what is far from both at the hairline (found going up from the brows: the first edge
+// into a colour far from the skin) and over the brows, then beside the temples where it resembles
+// that. Every pixel of the head region takes the nearest class. So dark hair on a dark background,
+// light hair on a light one and brown hair of skin's chroma are told apart by colour and
+// brightness together, not by darkness alone (on real recordings: tests/caricature/hair_real_test.cc,
+// hand-labelled points on seven clips). The older rules stay options: kDark (darker than the skin
+// by `dark_fraction`: the paper's "dark region around the head", takes a dark background for
+// hair) and kGrabCut (colour mixtures of hair against the background around the head, slower).
+// Components touching the upper rim of the face (or kRegions' hairline) are kept, cleaned
+// morphologically. Not separable by any of them: hair of the background's own colour right next
+// to the head (black hair before a dark room), hair of the skin's own colour and brightness.
 //
 // Warp: a thin-plate spline (Bookstein 1989) driven by the jaw and brow points of the input face
 // and of the caricature, evaluated backwards (caricature -> input) on a coarse grid and
@@ -60,7 +64,8 @@ struct HairOptions {
   double open_radius = 0.03;
   double close_radius = 0.06;
   // Components touching the rim of the face above `rim_below_eyes` IOD below the eye line (the
-  // upper part of the face contour: temples, forehead) are hair; the rim band is `rim_width` wide.
+  // upper part of the face contour: temples, forehead), or kRegions' hairline band, are hair; the
+  // rim band is `rim_width` wide.
   double rim_below_eyes = 0.4;
   double rim_width = 0.25;
   // kRegions: the background is sampled in a band `border_band` (fraction of the picture's smaller
@@ -86,6 +91,16 @@ struct HairOptions {
   double fine_radius = 0.015;
   double texture_weight = 6.0;
   double seed_distance = 12;
+  // kRegions, the hairline (see RegionsHair in hair.cc): going up each column over the brows from
+  // the face outline, the first pixel far from the skin that differs from the pixel
+  // `hairline_step` IOD below by more than seed_distance, searched up to `hairline_reach` IOD
+  // above the outline; hair seeds are taken in the `hairline_band` IOD above it.
+  double hairline_step = 0.06;
+  double hairline_band = 0.2;
+  double hairline_reach = 1.5;
+  // kRegions: the background model grows inwards through the head region's pixels at least this
+  // far from the face outline (IOD) that are within seed_distance of it (see RegionsHair).
+  double background_clearance = 0.6;
   double min_hair_seeds = 0.03;
   int colour_iterations = 4;  // kGrabCut
   // kGrabCut: skin-coloured pixels whose luma differs from the skin's median by more

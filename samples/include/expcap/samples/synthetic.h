@@ -49,6 +49,9 @@ struct Appearance {
   double skin_roughness = 1.0; // amplitude factor of the multi-scale skin noise
   double brow_thickness = 1.0; // relative
   double hair_length = 1.0;    // relative: how far the hair comes down the sides
+  // Hairline height above the eye line, IOD; 0: drawn per person in [0.72, 0.92] (the same draw
+  // is made either way, so setting it changes nothing else of the person's face).
+  double forehead_height = 0.0;
 };
 
 // Face frame: the person's upright face in pixels at base scale, origin at the midpoint of the
