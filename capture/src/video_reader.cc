@@ -238,6 +238,12 @@ class VideoReader::Impl {
   ffmpeg::SwsContextPtr sws_;
   // Parameters sws_ was made for; rebuilt when a frame differs (size or format changes mid-stream).
   int sws_width_ = 0, sws_height_ = 0, sws_format_ = -1, sws_colorspace_ = -1, sws_range_ = -1;
+  // Grey from a format whose first plane is 8-bit luma: sws_'s output is a function of each
+  // pixel's luma alone (the range expansion 16-235 -> 0-255, or none), tabulated from sws_
+  // itself when it is made (MakeLumaTable) and applied to the plane: the same pixels, without
+  // swscale's per-line machinery (4 % of a one-thread `expcap track`, issue 7). Empty: use sws_.
+  std::vector<uint8_t> luma_table_;
+  void MakeLumaTable(int w, int h, int fmt);
   AVStream* stream_ = nullptr;  // owned by format_
   int stream_index_ = -1;
   int64_t max_frame_pixels_ = 0;  // VideoReaderOptions::max_frame_pixels
@@ -491,6 +497,8 @@ cv::Mat VideoReader::Impl::Convert() {
       sws_setColorspaceDetails(sws_.get(), coefficients, src_range, table, dst_range, brightness,
                                contrast, saturation);
     }
+    luma_table_.clear();
+    if (gray_) MakeLumaTable(w, h, fmt);
     sws_width_ = w;
     sws_height_ = h;
     sws_format_ = fmt;
@@ -498,10 +506,63 @@ cv::Mat VideoReader::Impl::Convert() {
     sws_range_ = range;
   }
   cv::Mat out(h, w, gray_ ? CV_8UC1 : CV_8UC3);
+  if (!luma_table_.empty()) {
+    const uint8_t* table = luma_table_.data();
+    for (int y = 0; y < h; ++y) {
+      const uint8_t* in = frame_->data[0] + static_cast<ptrdiff_t>(y) * frame_->linesize[0];
+      uint8_t* row = out.ptr<uint8_t>(y);
+      for (int x = 0; x < w; ++x) row[x] = table[in[x]];
+    }
+    return Orient(std::move(out), orientation_);
+  }
   uint8_t* dst[1] = {out.data};
   const int dst_stride[1] = {static_cast<int>(out.step[0])};
   sws_scale(sws_.get(), frame_->data, frame_->linesize, 0, h, dst, dst_stride);
   return Orient(std::move(out), orientation_);
+}
+
+void VideoReader::Impl::MakeLumaTable(int w, int h, int fmt) {
+  const AVPixFmtDescriptor* desc = av_pix_fmt_desc_get(static_cast<AVPixelFormat>(fmt));
+  if (desc == nullptr || static_cast<int64_t>(w) * h < 256 ||
+      (desc->flags & (AV_PIX_FMT_FLAG_RGB | AV_PIX_FMT_FLAG_PAL | AV_PIX_FMT_FLAG_HWACCEL |
+                      AV_PIX_FMT_FLAG_BITSTREAM | AV_PIX_FMT_FLAG_BAYER | AV_PIX_FMT_FLAG_FLOAT)) ||
+      !((desc->flags & AV_PIX_FMT_FLAG_PLANAR) || desc->nb_components == 1) ||
+      desc->comp[0].plane != 0 || desc->comp[0].depth != 8 || desc->comp[0].step != 1 ||
+      desc->comp[0].shift != 0 || desc->comp[0].offset != 0) {
+    return;
+  }
+  // A frame of this size and format whose luma runs through 0-255 (chroma and alpha 128),
+  // converted by sws_: each level's grey, and a check that the grey depends on the luma alone.
+  uint8_t* planes[4] = {};
+  int linesize[4] = {};
+  if (av_image_alloc(planes, linesize, w, h, static_cast<AVPixelFormat>(fmt), 32) < 0) return;
+  int num_planes = 0;
+  for (int c = 0; c < desc->nb_components; ++c) num_planes = std::max(num_planes, desc->comp[c].plane + 1);
+  for (int p = 1; p < num_planes && planes[p] != nullptr; ++p) {
+    const int ph = p == 3 ? h : AV_CEIL_RSHIFT(h, desc->log2_chroma_h);
+    std::memset(planes[p], 128, static_cast<size_t>(linesize[p]) * ph);
+  }
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) planes[0][y * linesize[0] + x] = static_cast<uint8_t>((y * w + x) & 255);
+  }
+  cv::Mat grey(h, w, CV_8UC1);
+  uint8_t* dst[1] = {grey.data};
+  const int dst_stride[1] = {static_cast<int>(grey.step[0])};
+  sws_scale(sws_.get(), planes, linesize, 0, h, dst, dst_stride);
+  std::vector<int> table(256, -1);
+  bool pure = true;
+  for (int y = 0; y < h && pure; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const int level = planes[0][y * linesize[0] + x], out = grey.at<uint8_t>(y, x);
+      if (table[static_cast<size_t>(level)] < 0) table[static_cast<size_t>(level)] = out;
+      if (table[static_cast<size_t>(level)] != out) {
+        pure = false;
+        break;
+      }
+    }
+  }
+  av_freep(&planes[0]);
+  if (pure) luma_table_.assign(table.begin(), table.end());
 }
 
 bool VideoReader::Impl::Read(Frame* frame) {

@@ -4,11 +4,14 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <thread>
 
 #include <Eigen/LU>
 
 #include "expcap/base/error.h"
+#include "expcap/base/two_lanes.h"
 #include "texture_helpers.h"
 
 namespace expcap::tracking {
@@ -65,6 +68,43 @@ TEST(BlockTracker, FollowsSimilarityMotionWithinOnePercentIod) {
     EXPECT_LT(mean, 0.005) << SearchStrategyName(strategy);
     EXPECT_LT(worst, 0.02) << SearchStrategyName(strategy);
   }
+}
+
+// A second thread that joins in the matching of a frame's points (HelpMatch, as the fit's lane
+// does in track_video.cc once its fit is done) changes nothing: the same points, bit for bit,
+// as one thread alone, and it did match some of them.
+TEST(BlockTracker, HelpFromAnotherThreadGivesTheSameTrack) {
+  const cv::Mat texture = testing::Texture(480, 360, 21, 2.0, /*bgr=*/true);
+  const Eigen::Vector2d centre(240, 180);
+  const Shape first = testing::GridShape(centre, 18.0);
+  BlockTracker alone(GridOptions()), helped(GridOptions());
+  alone.Start(testing::Warp(texture, MotionAt(0, centre)), Apply(MotionAt(0, centre), first));
+  helped.Start(testing::Warp(texture, MotionAt(0, centre)), Apply(MotionAt(0, centre), first));
+  TwoLanes lanes;
+  int helped_points = 0;
+  for (int k = 1; k < 40; ++k) {
+    const cv::Mat frame = testing::Warp(texture, MotionAt(k, centre));
+    const TrackStep a = alone.Track(frame);
+    TrackStep b;
+    std::atomic<bool> stabilised{false};
+    lanes.Run([&](int lane) {
+      if (lane == 0) {
+        b = helped.Track(frame, [&](const Shape&) { stabilised.store(true); });
+      } else {
+        while (!stabilised.load()) std::this_thread::yield();
+        helped_points += helped.HelpMatch();
+      }
+    });
+    ASSERT_TRUE(a.success && b.success) << "frame " << k;
+    for (int i = 0; i < landmarks::kNumPoints; ++i) {
+      ASSERT_EQ(a.shape_in_image[i], b.shape_in_image[i]) << "frame " << k << " point " << i;
+      ASSERT_EQ(a.point_confidence[static_cast<size_t>(i)], b.point_confidence[static_cast<size_t>(i)]);
+    }
+    EXPECT_EQ(a.confidence, b.confidence);
+  }
+  EXPECT_GT(helped_points, 0);
+  // Outside a Track there is nothing to help with.
+  EXPECT_EQ(helped.HelpMatch(), 0);
 }
 
 TEST(BlockTracker, MarksLostFrameAndReacquires) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <Eigen/LU>
@@ -252,6 +253,31 @@ BlockTracker::PointMatch BlockTracker::MatchPoint(const cv::Mat& gray, PointStat
   return out;
 }
 
+bool BlockTracker::MatchNextPoint() {
+  SharedMatch& s = *shared_;
+  const int i = s.next.fetch_add(1, std::memory_order_acq_rel);
+  if (i >= kNumPoints) return false;
+  if (!IsReference(i)) {
+    try {
+      PointState& p = points_[static_cast<size_t>(i)];
+      s.results[static_cast<size_t>(i)] =
+          MatchPoint(*s.gray, p, *s.image_from_stab, p.in_stab, options_.match.search);
+    } catch (...) {
+      // Track rethrows the first once every point is done.
+      if (!s.failed.exchange(true, std::memory_order_acq_rel)) s.error = std::current_exception();
+    }
+  }
+  s.done.fetch_add(1, std::memory_order_acq_rel);
+  return true;
+}
+
+int BlockTracker::HelpMatch() {
+  if (!shared_->open.load(std::memory_order_acquire)) return 0;
+  int matched = 0;
+  while (MatchNextPoint()) ++matched;
+  return matched;
+}
+
 void BlockTracker::UpdateTemplates(const cv::Mat& gray, const Affine2d& image_from_stab) {
   const BlockMatchOptions& m = options_.match;
   const bool pyramid = m.strategy == SearchStrategy::kPyramid;
@@ -299,6 +325,26 @@ TrackStep BlockTracker::Track(
   const Affine2d image_from_stab = landmarks::Inverse(stab_from_image);
   const double scale_now =
       (ref_now[0] - ref_now[1]).norm() / std::max(first_reference_distance_, 1e-9);
+  // Step 3's points open for sharing before the fit can start (on_stabilised), so that the lane
+  // that fits can join in when its fit is done (HelpMatch).
+  SharedMatch& shared = *shared_;
+  shared.gray = &gray;
+  shared.image_from_stab = &image_from_stab;
+  shared.error = nullptr;
+  shared.failed.store(false, std::memory_order_relaxed);
+  shared.done.store(0, std::memory_order_relaxed);
+  shared.next.store(0, std::memory_order_relaxed);
+  shared.open.store(true, std::memory_order_release);
+  struct CloseShared {
+    SharedMatch& s;
+    ~CloseShared() {
+      // Nothing more to claim, and every claimed point done, before Track's inputs go (also
+      // when Track throws before step 3: a helper may have started on it).
+      const int claimed = std::min(s.next.exchange(kNumPoints, std::memory_order_acq_rel), kNumPoints);
+      while (s.done.load(std::memory_order_acquire) < claimed) std::this_thread::yield();
+      s.open.store(false, std::memory_order_release);
+    }
+  } close_shared{shared};
   if (on_stabilised) {
     // Last frame's points, moved with the head: image <- stabilised (now) <- image (last frame).
     const Affine2d now_from_last = landmarks::Compose(image_from_stab, landmarks::Inverse(image_from_stab_));
@@ -307,14 +353,17 @@ TrackStep BlockTracker::Track(
 
   // Step 3: every other point in the stabilised frame.
   std::vector<Eigen::Vector2d> new_in_stab(kNumPoints);
+  while (MatchNextPoint()) {
+  }
+  while (shared.done.load(std::memory_order_acquire) < kNumPoints) std::this_thread::yield();
+  if (shared.error) std::rethrow_exception(shared.error);
   for (int i = 0; i < kNumPoints; ++i) {
-    PointState& p = points_[static_cast<size_t>(i)];
     if (IsReference(i)) {
       new_in_stab[static_cast<size_t>(i)] =
           landmarks::Apply(stab_from_image, ref_now[i == kReference[0] ? 0 : 1]);
       continue;
     }
-    const PointMatch r = MatchPoint(gray, p, image_from_stab, p.in_stab, options_.match.search);
+    const PointMatch& r = shared.results[static_cast<size_t>(i)];
     new_in_stab[static_cast<size_t>(i)] = r.position;
     ncc[static_cast<size_t>(i)] = r.ncc;
     sum_first_ncc += r.first_ncc;

@@ -337,6 +337,20 @@ bool AllFinite(const std::vector<float>& v, float bound) {
   return std::all_of(v.begin(), v.end(), [bound](float x) { return std::abs(x) <= bound; });
 }
 
+// Whether every |v[i]| <= 1 (NaN is not): a branch-free maximum per 4096 values, which the
+// compiler vectorises (std::all_of's early exit kept it scalar: 16 M leaves, 25 ms a load).
+bool AllWithinOne(const float* v, size_t n) {
+  constexpr size_t kChunk = 4096;
+  for (size_t at = 0; at < n; at += kChunk) {
+    const size_t end = std::min(n, at + kChunk);
+    int bad = 0;
+#pragma omp simd reduction(| : bad)
+    for (size_t i = at; i < end; ++i) bad |= !(std::abs(v[i]) <= 1.f);
+    if (bad != 0) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 ShapeCascade::SourceStamp ShapeCascade::StampOf(const std::filesystem::path& model) {
@@ -471,9 +485,7 @@ ShapeCascade ShapeCascade::FromCompiled(const char* data, size_t size, const std
   }
   // Leaf values bounded (|v| <= 1 box: dlib's are far smaller), so that no level's sum of up to
   // 100000 trees leaves the float range, whatever a damaged file holds.
-  if (!std::all_of(values, values + total_leaves, [](float v) { return std::abs(v) <= 1.f; })) {
-    in.Fail("leaf value out of range");
-  }
+  if (!AllWithinOne(values, total_leaves)) in.Fail("leaf value out of range");
   const float* at = values;
   for (Level& level : c.levels_) {
     level.leaf_data = at;

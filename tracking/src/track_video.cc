@@ -282,7 +282,15 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
         stats.refit_ms += MsSince(t1);
       };
       if (periodic_fit && lanes) {
-        lanes->Run([&](int lane) { lane == 0 ? track_now() : early_fit_now(); });
+        // The fit's lane, its fit done, matches points the blocks' lane has not reached.
+        lanes->Run([&](int lane) {
+          if (lane == 0) {
+            track_now();
+          } else {
+            early_fit_now();
+            tracker.HelpMatch();
+          }
+        });
       } else {
         track_now();
         if (periodic_fit) early_fit_now();

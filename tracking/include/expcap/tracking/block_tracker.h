@@ -22,7 +22,10 @@
 #pragma once
 
 #include <array>
+#include <atomic>
+#include <exception>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -134,6 +137,13 @@ class BlockTracker {
   // throws before.
   TrackStep Track(const cv::Mat& frame,
                   const std::function<void(const landmarks::Shape& predicted_in_image)>& on_stabilised);
+  // From another thread while Track(frame, on_stabilised) runs (after on_stabilised was called,
+  // e.g. on the second lane once the fit of the frame is done): matches some of the points Track
+  // has not claimed yet (step 3) and returns when none is left; returns at once when Track is not
+  // matching. Returns the number of points it matched. Each point is matched by the same code from the same inputs whichever thread takes
+  // it, so the track is the same as without help (issue 7: the fit lane ~0.55 ms a frame, the
+  // blocks' ~0.75 ms: the lane done first shares the rest).
+  int HelpMatch();
   // After a loss: continues from points found by a detector in `frame`, keeping the first-frame
   // templates and stabilised frame. The frame's own result is returned (tracked from there).
   TrackStep Reacquire(const cv::Mat& frame, const landmarks::Shape& shape_in_image);
@@ -178,6 +188,20 @@ class BlockTracker {
 
   PointMatch MatchPoint(const cv::Mat& gray, PointState& p, const landmarks::Affine2d& image_from_frame,
                         const Eigen::Vector2d& centre_in_frame, int search);
+  // Step 3's points, claimed one at a time by Track and HelpMatch. Open from before
+  // on_stabilised until every claimed point is done; the inputs live in Track's frame.
+  struct SharedMatch {
+    std::atomic<bool> open{false};
+    std::atomic<int> next{0};  // next point index to claim
+    std::atomic<int> done{0};  // points finished (or skipped: the eye corners)
+    const cv::Mat* gray = nullptr;
+    const landmarks::Affine2d* image_from_stab = nullptr;
+    std::array<PointMatch, landmarks::kNumPoints> results;
+    std::atomic<bool> failed{false};
+    std::exception_ptr error;  // the first MatchPoint failure (set by the thread that failed first)
+  };
+  // Claims and matches one point of shared_; false when none is left.
+  bool MatchNextPoint();
   void UpdateTemplates(const cv::Mat& gray, const landmarks::Affine2d& image_from_stab);
   // Grey version of `frame` in gray_ (whole frame, or only the face region around the last shape).
   cv::Mat ToGray(const cv::Mat& frame, bool face_region_only);
@@ -198,6 +222,7 @@ class BlockTracker {
   std::array<Eigen::Vector2d, landmarks::kNumPoints> fit_bias_in_stab_{};
   int bias_samples_ = 0;  // fits averaged into fit_bias_in_stab_
   cv::Mat gray_;  // grey conversion buffer, frame size
+  std::unique_ptr<SharedMatch> shared_ = std::make_unique<SharedMatch>();
 };
 
 // The shipped 59-point shape model (models/shape_model_59.json through FindDataFile), read
