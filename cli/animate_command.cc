@@ -5,6 +5,7 @@
 // (paper 6.2 step 3, 6.3), each part's motion scaled to its exaggeration, every frame kept
 // within the caricature constraints, drawn frame by frame.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -90,6 +91,7 @@ void RunAnimate(const AnimateArgs& a, const GlobalFlags& flags) {
   ao.extrapolation = a.extrapolate;
   ao.num_frames = a.frames;
   ao.fps = a.fps;
+  ao.min_fps = 25;  // a video: an average's 13 fps would be choppy
   ao.head_motion = a.head_motion;
   ao.head_scale = !a.no_head_scale;
   ao.Check();
@@ -148,10 +150,19 @@ void RunAnimate(const AnimateArgs& a, const GlobalFlags& flags) {
   if (!a.sheet.empty()) {
     std::vector<cv::Mat> cells;
     std::vector<std::string> labels;
+    // Sheet frames count the expression's own frames (an average's 21), shown at their time in
+    // the output, which may have been resampled to another rate.
+    const int out_frames = renderer.num_frames();
     for (int f : a.sheet_frames) {
-      const int k = std::min(f, renderer.num_frames()) - 1;
+      const int own = std::min(f, anim.own_frames) - 1;
+      const int k = anim.own_frames > 1 && out_frames > 1
+                        ? static_cast<int>(std::lround(static_cast<double>(own) * (out_frames - 1) /
+                                                       (anim.own_frames - 1)))
+                        : std::min(own, out_frames - 1);
       cells.push_back(renderer.Render(k));
-      labels.push_back("frame " + std::to_string(k + 1));
+      char label[64];
+      std::snprintf(label, sizeof(label), "frame %d (%.2f s)", own + 1, k / anim.fps);
+      labels.push_back(label);
     }
     viz::ContactSheetOptions so;
     so.title = expression.name + " on the caricature of " +
@@ -196,7 +207,9 @@ void RegisterAnimate(CLI::App& app, const GlobalFlags& flags) {
                 "Carry the head's translation and roll only, not its scale (distance to the camera)");
   cmd->add_option("--hair", args->hair,
                   "The photograph FACE's points are on (or a video: its first frame): hair from it");
-  cmd->add_option("--fps", args->fps, "Frame rate (0: the expression's)")->capture_default_str();
+  cmd->add_option("--fps", args->fps,
+                  "Frame rate, resampled keeping the duration (0: the expression's own, at least 25)")
+      ->capture_default_str();
   cmd->add_option("--frame", args->frame,
                   "Frame of a track FACE to take the face from (e.g. the motion's neutral frame; "
                   "default: the first successful)");
@@ -206,7 +219,8 @@ void RegisterAnimate(CLI::App& app, const GlobalFlags& flags) {
       ->required();
   cmd->add_option("--csv", args->csv, "Also write the animated 59 points (track CSV)");
   cmd->add_option("--sheet", args->sheet, "Also write a contact sheet (.png, .svg, .pdf)");
-  cmd->add_option("--sheet-frames", args->sheet_frames, "Frames on the sheet, from 1")
+  cmd->add_option("--sheet-frames", args->sheet_frames,
+                  "Frames of the expression on the sheet, from 1 (shown at their time in the output)")
       ->delimiter(',')
       ->capture_default_str();
   cmd->callback([args, &flags] { RunAnimate(*args, flags); });

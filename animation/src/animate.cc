@@ -26,6 +26,8 @@ void AnimateOptions::Check() const {
   r.num_frames = num_frames;
   r.fps = fps;
   r.Check();
+  Require(std::isfinite(min_fps) && min_fps >= 0 && min_fps <= 1000,
+          "animate options: min_fps must be in [0, 1000], got " + std::to_string(min_fps));
   Require(std::isfinite(head_motion) && head_motion >= 0 && head_motion <= 5,
           "animate options: head_motion must be in [0, 5], got " + std::to_string(head_motion));
   adjust_options.Check();
@@ -204,6 +206,25 @@ Animation Animate(const averaging::Expression& expression, const Shape& referenc
   r.extrapolation = options.extrapolation;
   r.num_frames = options.num_frames;
   r.fps = options.fps;
+  {
+    // A rate asked for (or the floor min_fps) without a frame count: resampled so the duration
+    // stays the expression's.
+    averaging::RetargetOptions own = r;
+    own.num_frames = 0;
+    own.fps = 0;
+    const double own_fps = averaging::RetargetFps(expression, own);
+    const int own_frames = averaging::RetargetOwnFrames(expression, own);
+    double target = options.fps;
+    if (target == 0 && options.min_fps > 0 && own_fps < options.min_fps) target = options.min_fps;
+    if (target > 0 && options.num_frames == 0 && own_frames > 1 && std::abs(target - own_fps) > 1e-9) {
+      const double duration_s = (own_frames - 1) / own_fps;
+      r.num_frames = std::clamp(static_cast<int>(std::lround(duration_s * target)) + 1, 2,
+                                averaging::kMaxAverageFrames);
+      r.fps = target;
+    } else if (target > 0) {
+      r.fps = target;
+    }
+  }
   const std::vector<Shape> track = averaging::RetargetDisplacements(expression, r);
 
   std::vector<Pose> poses;
@@ -232,6 +253,7 @@ Animation Animate(const averaging::Expression& expression, const Shape& referenc
   // Output frame j shows time u_j of the extrapolated track (before resampling); past the apex
   // the head holds its apex pose, as the extrapolated frames have no recording behind them.
   const int own = averaging::RetargetOwnFrames(expression, r);
+  out.own_frames = own;
   const int total = static_cast<int>(track.size());
   out.frames.reserve(track.size());
   for (int j = 0; j < total; ++j) {

@@ -69,6 +69,44 @@ TEST(Animate, OnARealFaceBothRulesAreRetarget) {
   }
 }
 
+// An average's few frames over its mean segment (21 over 1.6 s: 12.5 fps) come out at min_fps,
+// and a rate asked for resamples: the duration is kept either way, and each output frame shows the
+// expression at its own time (the same as resampling the retarget to that many frames).
+TEST(Animate, ARateResamplesKeepingTheDuration) {
+  const Placed face = PlacedFace(2, 20);
+  auto expression = RampExpression(samples::Expression::kSurprise, 21, 10, testing::CanonicalFace(7, 70));
+  expression.fps = 12.5;  // 20 intervals: 1.6 s
+  struct Case {
+    double fps, min_fps;
+    int frames;  // expected
+    double rate;
+  };
+  for (const Case& c : {Case{0, 25, 41, 25.0}, Case{30, 25, 49, 30.0}, Case{0, 0, 21, 12.5},
+                        Case{10, 0, 17, 10.0}, Case{12.5, 0, 21, 12.5}}) {
+    AnimateOptions o;
+    o.adjust = false;
+    o.fps = c.fps;
+    o.min_fps = c.min_fps;
+    const Animation a = Animate(expression, face.in_image(), face.in_image(), o);
+    ASSERT_EQ(static_cast<int>(a.frames.size()), c.frames) << c.fps << " " << c.min_fps;
+    EXPECT_DOUBLE_EQ(a.fps, c.rate);
+    EXPECT_NEAR((c.frames - 1) / a.fps, 1.6, 1e-9);  // the duration
+    EXPECT_EQ(a.own_frames, 21);
+    averaging::RetargetOptions r;
+    r.num_frames = c.frames;
+    const auto expected = averaging::Retarget(expression, face.in_image(), r);
+    for (size_t k = 0; k < a.frames.size(); ++k) {
+      EXPECT_LT(MaxDistance(a.frames[k].in_image, expected.frames[k].shape), 1e-9) << k;
+    }
+  }
+  // A recording at 25 fps is left frame for frame by the floor.
+  expression.fps = 25;
+  AnimateOptions o;
+  o.adjust = false;
+  o.min_fps = 25;
+  EXPECT_EQ(Animate(expression, face.in_image(), face.in_image(), o).frames.size(), 21u);
+}
+
 // Mouth-corner motion of the apex frame, in the caricature's canonical frame.
 Eigen::Vector2d CornerMotion(const Animation& a, int apex) {
   return a.frames[static_cast<size_t>(apex)].in_canonical[landmarks::kMouthCornerRight] -

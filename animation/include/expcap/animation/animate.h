@@ -53,10 +53,18 @@ struct AnimateOptions {
   // Linear extrapolation past the apex, as averaging::RetargetOptions::extrapolation (6.3):
   // 0 off; e continues the onset-to-apex line for e times that duration. Range [0, 10].
   double extrapolation = 0.0;
-  // Frames of the output (0: the expression's own, after extrapolation), and their rate
-  // (0: the expression's, scaled so resampling keeps the duration).
+  // Frames of the output and their rate. fps 0: the expression's own rate (scaled so that
+  // resampling to num_frames keeps the duration), but at least `min_fps`. fps F > 0: F frames per
+  // second; with num_frames 0 the expression is resampled to F keeping its duration (21 frames of
+  // an average spanning 1.6 s become 41 at 25 fps, not a 0.8 s clip). num_frames N > 0: N frames
+  // (at F, or at the rate that keeps the duration).
   int num_frames = 0;
   double fps = 0.0;
+  // With fps 0, an expression slower than this is resampled to it keeping the duration: an
+  // average expression has few frames over its mean segment (21 over 1.6 s is 13 fps), choppy as
+  // a video. 0: off (the expression's own frames, e.g. a recording shown frame for frame beside
+  // its input).
+  double min_fps = 0.0;
   // Gain on the recording's head translation, roll and scale (0: a still head, 1: as recorded;
   // the scale s becomes s^gain). Needs a HeadMotion with as many frames as the expression. Range
   // [0, 5].
@@ -106,6 +114,10 @@ struct AdjustmentSummary {
 struct Animation {
   std::vector<AnimationFrame> frames;
   double fps = 25.0;
+  // Output frame k shows time own_frame_of(k) of the expression (after extrapolation, before
+  // resampling): frames (k) * (own - 1) / (frames - 1), 0-based; how a caller maps the
+  // expression's own frame numbers onto the output's.
+  int own_frames = 0;
   PartScales scales;                      // the per-part factors applied (gain included)
   landmarks::Shape caricature_in_canonical;  // the neutral caricature, its own canonical frame
   landmarks::Affine2d image_from_canonical = landmarks::IdentityAffine();  // of the caricature
