@@ -70,7 +70,12 @@ TEST(ContourCheck, FoldedFitsAreNeverWrittenAndTheBlocksRepairThem) {
     const lm::Shape truth = gen.TruthInImage(k);
     return k >= 8 && k <= 10 ? FoldMouth(truth) : truth;
   };
-  const TrackRun r = TrackWith(gen, gen.TruthInImage(0), refit);
+  // With the fit's offset fixed: the offset that follows the fit where the blocks match their
+  // first frame (RefitBiasOptions::follow_rate) absorbs part of the fold on one of the three
+  // frames, and this test is about the repair of the ones that reach the track.
+  TrackVideoOptions fixed_offset;
+  fixed_offset.tracker.refit_bias.follow_rate = 0;
+  const TrackRun r = TrackWith(gen, gen.TruthInImage(0), refit, fixed_offset);
   ASSERT_EQ(static_cast<int>(r.track.frames.size()), gen.num_frames());
   EXPECT_EQ(calls, gen.num_frames() - 1);
   EXPECT_GE(r.stats.crossing_frames, 3);

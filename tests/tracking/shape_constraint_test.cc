@@ -1,13 +1,15 @@
 // The block tracker's shape constraint (BlockTrackerOptions::shape_tolerance_iod: the 59-point
 // shape model bounds how far a matched point may be from the closest plausible face) and its
 // loss on a cut (max_frame_scale_change), on generated faces with exact ground truth that turn
-// 20 degrees out of plane, blink, talk and are motion-blurred: what makes the blocks drift.
+// 20 degrees out of plane, blink, talk and are motion-blurred: what makes the blocks drift; and
+// the fit's offset that follows dlib's changing error on them (RefitBiasOptions::follow_rate).
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "expcap/base/error.h"
 #include "expcap/samples/synthetic.h"
@@ -126,6 +128,72 @@ TEST(ShapeConstraint, CutToALargerFaceIsLost) {
   }
 }
 
+// A fused track (dlib's fit on every frame) from the true first frame: per frame the NME, or
+// -1 when the frame was lost.
+std::vector<double> Fused(const samples::ClipGenerator& gen, const TrackVideoOptions& options,
+                          FaceLandmarkDetector& detector) {
+  testing::GeneratorSource source(gen);
+  const landmarks::ShapeSequence track = TrackVideo(
+      source, gen.TruthInImage(0), {}, options, {}, {}, nullptr,
+      [&](const cv::Mat& bgr, const landmarks::Shape& current) -> std::optional<landmarks::Shape> {
+        return detector.Refit(bgr, DlibBoxFromShape(current)).shape_in_image;
+      });
+  EXPECT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
+  std::vector<double> nme;
+  for (const auto& r : track.frames) {
+    nme.push_back(r.success ? landmarks::NormalizedMeanError(
+                                  r.shape, gen.TruthInImage(static_cast<int>(r.frame_index)))
+                            : -1.0);
+  }
+  return nme;
+}
+
+// dlib's error on these faces is not a constant offset: it moves with the turn and the
+// expression (its brows go 5-10 % IOD off the truth in a surprise). Where a point's first-frame
+// template still matches it, the tracker is right and the fit's offset follows the disagreement
+// (RefitBiasOptions::follow_rate); a fixed offset (0) imports the fit's changing error. Scored
+// on the frames both tracks kept (the surprise clips lose 20-37 of 60 frames either way: the
+// wide-open mouth with blur and a turn fails the match checks, and the face is not re-detected
+// without a detector here).
+TEST(ShapeConstraint, FitOffsetFollowsTheFitsErrorWhereTheBlocksMatchTheirFirstFrame) {
+  FaceLandmarkDetector detector;
+  double sum_fixed = 0, sum_follow = 0;
+  for (int person_id = 0; person_id < 2; ++person_id) {
+    const samples::Person person = samples::MakePerson(person_id, 2000 + person_id, 80.0);
+    for (samples::Expression e : {samples::Expression::kHappiness, samples::Expression::kSurprise}) {
+      const samples::ClipGenerator gen(person, TurningTalkingClip(e, 11 + person_id));
+      TrackVideoOptions fixed;
+      fixed.tracker.refit_bias.follow_rate = 0;
+      const std::vector<double> a = Fused(gen, fixed, detector);
+      const std::vector<double> b = Fused(gen, TrackVideoOptions{}, detector);
+      ASSERT_EQ(a.size(), b.size());
+      double mean_a = 0, mean_b = 0;
+      int both = 0, lost_a = 0, lost_b = 0;
+      for (size_t k = 0; k < a.size(); ++k) {
+        lost_a += a[k] < 0;
+        lost_b += b[k] < 0;
+        if (a[k] < 0 || b[k] < 0) continue;
+        mean_a += a[k];
+        mean_b += b[k];
+        ++both;
+      }
+      ASSERT_GT(both, 20);
+      mean_a /= both;
+      mean_b /= both;
+      std::printf("person %d %-9s fused, on the %d frames both kept: mean NME %.2f%% with a fixed "
+                  "offset (%d lost), %.2f%% following (%d lost)\n",
+                  person_id, std::string(samples::ExpressionName(e)).c_str(), both, 100 * mean_a,
+                  lost_a, 100 * mean_b, lost_b);
+      EXPECT_LE(lost_b, lost_a);
+      EXPECT_LT(mean_b, mean_a + 0.002) << "person " << person_id;
+      sum_fixed += mean_a;
+      sum_follow += mean_b;
+    }
+  }
+  std::printf("mean: %.2f%% fixed, %.2f%% following\n", 25 * sum_fixed, 25 * sum_follow);
+  EXPECT_LT(sum_follow, 0.85 * sum_fixed);
+}
+
 TEST(ShapeConstraint, BadOptionsAreRefused) {
   BlockTrackerOptions o;
   o.shape_tolerance_iod = -0.01;
@@ -135,6 +203,12 @@ TEST(ShapeConstraint, BadOptionsAreRefused) {
   EXPECT_THROW(o.Check(), Error);
   o = {};
   o.max_frame_scale_change = 0;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.refit_bias.follow_rate = 1.5;
+  EXPECT_THROW(o.Check(), Error);
+  o = {};
+  o.refit_bias.follow_min_ncc = 2;
   EXPECT_THROW(o.Check(), Error);
   o = {};
   EXPECT_NO_THROW(o.Check());

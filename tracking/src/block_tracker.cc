@@ -113,6 +113,11 @@ void BlockTrackerOptions::Check() const {
   Require(refit_bias.dead_zone_iod >= 0 && refit_bias.dead_zone_iod < 1.0,
           "refit_bias.dead_zone_iod must be in [0, 1) IOD, got " +
               std::to_string(refit_bias.dead_zone_iod));
+  Require(refit_bias.follow_rate >= 0 && refit_bias.follow_rate <= 1.0,
+          "refit_bias.follow_rate must be in [0, 1], got " + std::to_string(refit_bias.follow_rate));
+  Require(refit_bias.follow_min_ncc >= -1 && refit_bias.follow_min_ncc <= 1.0,
+          "refit_bias.follow_min_ncc must be in [-1, 1], got " +
+              std::to_string(refit_bias.follow_min_ncc));
 }
 
 Affine2d SimilarityFromTwoPoints(const Eigen::Vector2d& a_now, const Eigen::Vector2d& b_now,
@@ -302,6 +307,7 @@ TrackStep BlockTracker::Track(
                                     std::to_string(gray.cols) + "x" + std::to_string(gray.rows));
   TrackStep step;
   std::array<double, kNumPoints> ncc{};
+  std::array<double, kNumPoints> first_ncc{};
   double sum_first_ncc = 0.0;
 
   // Step 2: the inner eye corners, matched in the previous frame's stabilised frame (so their
@@ -315,6 +321,7 @@ TrackStep BlockTracker::Track(
     const PointMatch r = MatchPoint(gray, p, image_from_stab_, centre, options_.reference_search);
     ref_now[j] = landmarks::Apply(image_from_stab_, r.position);
     ncc[static_cast<size_t>(kReference[j])] = r.ncc;
+    first_ncc[static_cast<size_t>(kReference[j])] = r.first_ncc;
     sum_first_ncc += r.first_ncc;
     worst_outside = std::max(worst_outside, r.outside);
     step.evaluations += r.evaluations;
@@ -366,6 +373,7 @@ TrackStep BlockTracker::Track(
     const PointMatch& r = shared.results[static_cast<size_t>(i)];
     new_in_stab[static_cast<size_t>(i)] = r.position;
     ncc[static_cast<size_t>(i)] = r.ncc;
+    first_ncc[static_cast<size_t>(i)] = r.first_ncc;
     sum_first_ncc += r.first_ncc;
     step.evaluations += r.evaluations;
   }
@@ -497,6 +505,7 @@ TrackStep BlockTracker::Track(
   UpdateTemplates(gray, image_from_stab_);
   last_shape_ = step.shape_in_image;
   last_confidence_ = step.point_confidence;
+  last_first_ncc_ = first_ncc;
   step.stabilized_from_image = stab_from_image;
   step.success = true;
   return step;
@@ -517,7 +526,12 @@ landmarks::Shape BlockTracker::FitTarget(const landmarks::Shape& fit_in_image) {
     const Eigen::Vector2d fit = landmarks::Apply(stab_from_image, fit_in_image[i]);
     const Eigen::Vector2d now = landmarks::Apply(stab_from_image, last_shape_[i]);
     Eigen::Vector2d& bias = fit_bias_in_stab_[k];
-    if (learning) bias += (now - fit - bias) / n;  // running mean of the disagreement
+    if (learning) {
+      bias += (now - fit - bias) / n;  // running mean of the disagreement
+    } else if (last_first_ncc_[k] >= b.follow_min_ncc) {
+      // The point looks as it did when it was given: the disagreement is the fit's error now.
+      bias += b.follow_rate * (now - fit - bias);
+    }
     // Offsets within the dead zone are the fit's frame-to-frame noise, not a convention: shrunk.
     const double dead = b.dead_zone_iod * iod;
     const Eigen::Vector2d offset = bias.norm() <= dead

@@ -57,6 +57,22 @@ struct RefitBiasOptions {
   // 2.4-3.2 % mean; hence TrackVideo disables the correction there.
   int average_refits = 3;
   double dead_zone_iod = 0.01;
+  // After that, the offset of a point keeps following the disagreement (running mean, weight
+  // follow_rate per fit) on the frames where the point's first-frame template matches it with
+  // NCC >= follow_min_ncc: the point then looks as it did when its position was given, so the
+  // disagreement is mostly the fit's error, which changes with pose and expression (on the
+  // generated clips dlib's brows move 5-10 % IOD against the truth with a surprise while the
+  // well-anchored blocks stay within 0.5 %). Elsewhere the last offset is kept, so the fit still
+  // corrects the drift of a point that no longer looks as it did. 0: fixed after average_refits.
+  // Measured with given first points (session 6, tracking/README.md): six generated clips with
+  // 20-degree turns, blinks and talking 3.55 % -> 2.58 % mean (with given_points_dead_zone_iod
+  // 0.025 instead of 0.05); the annotated slice started from dlib's first-frame points 1.90 % ->
+  // 1.64 %; in-memory TrackSynthetic 0.553 -> 0.463 % mean, worst frame 3.94 -> 3.83 %. Rates
+  // 0.1 / 0.3 and 0.85 / 0.95 NCC were each worse on one of the three; with --init auto (no
+  // offset) the same rule put the slice at 1.24-1.73 % (real faces: dlib is the better
+  // measurement even where the blocks match their first frame).
+  double follow_rate = 0.2;
+  double follow_min_ncc = 0.9;
 };
 
 struct BlockTrackerOptions {
@@ -218,6 +234,8 @@ class BlockTracker {
   std::array<Eigen::Vector2d, 2> reference_velocity_;
   std::vector<PointState> points_;
   std::array<double, landmarks::kNumPoints> last_confidence_{};
+  // Per point, the NCC of its first-frame template at the last match (RefitBiasOptions).
+  std::array<double, landmarks::kNumPoints> last_first_ncc_{};
   // Refit offset per point (stabilised px): tracker minus fit, learned by FitTarget().
   std::array<Eigen::Vector2d, landmarks::kNumPoints> fit_bias_in_stab_{};
   int bias_samples_ = 0;  // fits averaged into fit_bias_in_stab_
