@@ -156,6 +156,7 @@ TEST(BlockTracker, FitTargetKeepsGivenConventionAndSetShapeMoves) {
   for (bool enabled : {true, false}) {
     BlockTrackerOptions o = GridOptions();
     o.refit_bias.enabled = enabled;
+    o.refit_bias.follow_rate = 0;  // the offset fixed after the first fits (following: below)
     BlockTracker tracker(o);
     tracker.Start(frame, first);
     Shape target;
@@ -182,6 +183,33 @@ TEST(BlockTracker, FitTargetKeepsGivenConventionAndSetShapeMoves) {
     const TrackStep step = tracker.Track(frame);
     ASSERT_TRUE(step.success);
     EXPECT_NEAR(step.shape_in_image[i].x(), target[i].x(), o.anchor_radius + 0.6);
+  }
+  // Following (the default rate): the texture did not move, so every block matches its
+  // first-frame template exactly and the tracker's point is the given one; a fit that moves one
+  // point by 0.08 IOD moves the target by only (1 - follow_rate) of it, and each further such fit
+  // by (1 - follow_rate) of the rest: the offset takes up the fit's new error.
+  BlockTrackerOptions o = GridOptions();
+  const double rate = o.refit_bias.follow_rate;
+  ASSERT_GT(rate, 0.0);
+  BlockTracker tracker(o);
+  tracker.Start(frame, first);
+  for (int k = 0; k < o.refit_bias.average_refits; ++k) {
+    ASSERT_TRUE(tracker.Track(frame).success);
+    tracker.FitTarget(fit);
+  }
+  Shape moved_fit = fit;
+  const int i = landmarks::kNoseBottom;
+  moved_fit[i] += Eigen::Vector2d(0.08 * iod, 0.0);
+  const double dead = o.refit_bias.dead_zone_iod * iod;
+  double expected_shift = 0.08 * iod;
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(tracker.Track(frame).success);
+    const double now = tracker.last_shape_in_image()[i].x();
+    const Shape target = tracker.FitTarget(moved_fit);
+    expected_shift *= 1.0 - rate;
+    // Offset fit -> tracker after the update, shrunk by the dead zone (RefitBiasOptions).
+    EXPECT_NEAR(target[i].x(), first[i].x() + expected_shift + dead, 0.003 * iod) << "fit " << k;
+    EXPECT_NEAR(now, first[i].x(), 0.003 * iod);
   }
 }
 
