@@ -184,6 +184,29 @@ TEST(BlockTracker, FitTargetKeepsGivenConventionAndSetShapeMoves) {
     ASSERT_TRUE(step.success);
     EXPECT_NEAR(step.shape_in_image[i].x(), target[i].x(), o.anchor_radius + 0.6);
   }
+  // A re-acquisition (the detector's points, i.e. the fit's convention) keeps the offset: the
+  // next fit's target is the given convention again, not the detector's points.
+  {
+    BlockTrackerOptions o = GridOptions();
+    o.refit_bias.follow_rate = 0;
+    // Farther than the first-frame template's re-anchoring radius, so the tracker stays on the
+    // re-detected points.
+    Shape far_fit = first;
+    for (auto& p : far_fit.points) p += Eigen::Vector2d(0.15 * iod, 0.0);
+    ASSERT_GT(0.15 * iod, o.anchor_radius + 2.0);
+    BlockTracker tracker(o);
+    tracker.Start(frame, first);
+    for (int k = 0; k < o.refit_bias.average_refits; ++k) {
+      ASSERT_TRUE(tracker.Track(frame).success);
+      tracker.FitTarget(far_fit);
+    }
+    tracker.MarkLost();
+    ASSERT_TRUE(tracker.Reacquire(frame, far_fit).success);
+    ASSERT_TRUE(tracker.Track(frame).success);
+    EXPECT_NEAR(landmarks::NormalizedMeanError(tracker.last_shape_in_image(), far_fit), 0.0, 0.01);
+    const Shape target = tracker.FitTarget(far_fit);
+    EXPECT_NEAR(landmarks::NormalizedMeanError(target, first), o.refit_bias.dead_zone_iod, 0.003);
+  }
   // Following (the default rate): the texture did not move, so every block matches its
   // first-frame template exactly and the tracker's point is the given one; a fit that moves one
   // point by 0.08 IOD moves the target by only (1 - follow_rate) of it, and each further such fit

@@ -597,9 +597,12 @@ TrackStep BlockTracker::Reacquire(const cv::Mat& frame, const landmarks::Shape& 
   }
   step.confidence = sum / kNumPoints;
   last_confidence_ = step.point_confidence;
-  bias_samples_ = 0;
-  // The re-detected points are the detector's: their offset is learned again from zero.
-  fit_bias_in_stab_.fill(Eigen::Vector2d::Zero());
+  // The offset fit -> tracker is kept: the re-detected points are the detector's (the fit's
+  // convention), and fit + offset, fused from the next frame on, brings the track back to the
+  // given points' convention. Re-learning it from the first fits after a re-acquisition (until
+  // session 6) took the blocks' error of those frames as the offset: annotated-slice-style given
+  // tracks of the real clips had frames 24-25 % from dlib per frame right after one (lp_d14
+  // frames 475 and 524); kept: lp_d14 worst 7.8 %, 0 frames > 10 % (tracking/README.md).
   step.shape_in_image = shape_in_image;
   step.stabilized_from_image = stab_from_image;
   step.success = true;

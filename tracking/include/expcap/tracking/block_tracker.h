@@ -48,9 +48,9 @@ namespace expcap::tracking {
 struct RefitBiasOptions {
   // TrackVideo turns this off when the first points come from the detector (--init auto).
   bool enabled = true;
-  // The offset is the mean disagreement over the first average_refits fits after Start() or
-  // Reacquire() (a few frames in, the tracker is still as good as its given points; one fit alone
-  // carries the fit's frame-to-frame noise), then fixed. Offsets shorter than dead_zone_iod (IOD
+  // The offset is the mean disagreement over the first average_refits fits after Start() (a
+  // few frames in, the tracker is still as good as its given points; one fit alone carries the
+  // fit's frame-to-frame noise), then fixed, also through Reacquire(). Offsets shorter than dead_zone_iod (IOD
   // units) count as that noise and are shrunk by it. Measured: with detected first points
   // (--init auto) the offsets still reach 2-5 % (dlib's fit depends on its box: the detector's
   // vs DlibBoxFromShape), and keeping them raised the real-clip error vs dlib from 1.9 % to
@@ -67,7 +67,8 @@ struct RefitBiasOptions {
   // Measured with given first points (session 6, tracking/README.md): six generated clips with
   // 20-degree turns, blinks and talking 3.55 % -> 2.58 % mean (with given_points_dead_zone_iod
   // 0.025 instead of 0.05); the annotated slice started from dlib's first-frame points 1.90 % ->
-  // 1.64 %; in-memory TrackSynthetic 0.553 -> 0.463 % mean, worst frame 3.94 -> 3.83 %. Rates
+  // 1.64 % (2.31 % and 1.60 % with the offset also kept through Reacquire); in-memory
+  // TrackSynthetic 0.553 -> 0.463 % mean, worst frame 3.94 -> 3.83 %. Rates
   // 0.1 / 0.3 and 0.85 / 0.95 NCC were each worse on one of the three; with --init auto (no
   // offset) the same rule put the slice at 1.24-1.73 % (real faces: dlib is the better
   // measurement even where the blocks match their first frame).
