@@ -523,7 +523,7 @@ cv::Mat VideoReader::Impl::Convert() {
 
 void VideoReader::Impl::MakeLumaTable(int w, int h, int fmt) {
   const AVPixFmtDescriptor* desc = av_pix_fmt_desc_get(static_cast<AVPixelFormat>(fmt));
-  if (desc == nullptr || static_cast<int64_t>(w) * h < 256 ||
+  if (desc == nullptr || static_cast<int64_t>(w) * h < 256 * 8 ||
       (desc->flags & (AV_PIX_FMT_FLAG_RGB | AV_PIX_FMT_FLAG_PAL | AV_PIX_FMT_FLAG_HWACCEL |
                       AV_PIX_FMT_FLAG_BITSTREAM | AV_PIX_FMT_FLAG_BAYER | AV_PIX_FMT_FLAG_FLOAT)) ||
       !((desc->flags & AV_PIX_FMT_FLAG_PLANAR) || desc->nb_components == 1) ||
@@ -531,8 +531,10 @@ void VideoReader::Impl::MakeLumaTable(int w, int h, int fmt) {
       desc->comp[0].shift != 0 || desc->comp[0].offset != 0) {
     return;
   }
-  // A frame of this size and format whose luma runs through 0-255 (chroma and alpha 128),
-  // converted by sws_: each level's grey, and a check that the grey depends on the luma alone.
+  // A frame of this size and format whose luma runs through 0-255, each level at 8 or more places
+  // with other chroma (and alpha) values, converted by sws_: each level's grey, and a check that
+  // the grey depends on the luma alone. It does not when the stream's matrix is not swscale's
+  // default (BT.709: the grey is then BT.601's luma of the RGB, chroma included): no table.
   uint8_t* planes[4] = {};
   int linesize[4] = {};
   if (av_image_alloc(planes, linesize, w, h, static_cast<AVPixelFormat>(fmt), 32) < 0) return;
@@ -540,7 +542,11 @@ void VideoReader::Impl::MakeLumaTable(int w, int h, int fmt) {
   for (int c = 0; c < desc->nb_components; ++c) num_planes = std::max(num_planes, desc->comp[c].plane + 1);
   for (int p = 1; p < num_planes && planes[p] != nullptr; ++p) {
     const int ph = p == 3 ? h : AV_CEIL_RSHIFT(h, desc->log2_chroma_h);
-    std::memset(planes[p], 128, static_cast<size_t>(linesize[p]) * ph);
+    for (int y = 0; y < ph; ++y) {
+      for (int x = 0; x < linesize[p]; ++x) {
+        planes[p][y * linesize[p] + x] = static_cast<uint8_t>((37 * x + 101 * y + 59 * p) & 255);
+      }
+    }
   }
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) planes[0][y * linesize[0] + x] = static_cast<uint8_t>((y * w + x) & 255);
