@@ -301,14 +301,12 @@ Eigen::Vector2d ParabolaRefine(CostSurface& s, Eigen::Vector2i best) {
 // for the window's, as in Hager & Belhumeur 1998, so the 4x4 normal matrix is computed once).
 // W is interpolated bilinearly. Returns the sub-pixel correction to add to `best`, or the
 // parabola estimate if the iteration leaves +-1 px (an ambiguous or flat block).
-Eigen::Vector2d LeastSquaresRefine(const Patch& templ, const Patch& window, CostSurface& s,
-                                   Eigen::Vector2i best) {
+}  // namespace
+
+void RefineTerms::Compute(const Patch& templ) {
   const int b = templ.size;
-  const int n = b * b;
-  const double r = s.radius();
-  thread_local std::vector<Eigen::Vector4f> jac;
-  jac.resize(static_cast<size_t>(n));
-  Eigen::Matrix4f hf = Eigen::Matrix4f::Zero();  // float: 121 products of 8-bit magnitudes
+  jac.resize(static_cast<size_t>(b * b));
+  normal = Eigen::Matrix4f::Zero();  // float: 121 products of 8-bit magnitudes
   for (int v = 0; v < b; ++v) {
     for (int u = 0; u < b; ++u) {
       const int ul = std::max(u - 1, 0), ur = std::min(u + 1, b - 1);
@@ -318,10 +316,25 @@ Eigen::Vector2d LeastSquaresRefine(const Patch& templ, const Patch& window, Cost
       const float m = templ.weight.empty() ? 1.f : templ.weight[static_cast<size_t>(v * b + u)];
       const Eigen::Vector4f j = m * Eigen::Vector4f(gx, gy, -templ.at(u, v), -1.f);
       jac[static_cast<size_t>(v * b + u)] = j;
-      hf.noalias() += j * j.transpose();
+      normal.noalias() += j * j.transpose();
     }
   }
-  const Eigen::Matrix4d h = hf.cast<double>();
+  size = b;
+}
+
+namespace {
+
+Eigen::Vector2d LeastSquaresRefine(const Patch& templ, const Patch& window, CostSurface& s,
+                                   Eigen::Vector2i best, const RefineTerms* given = nullptr) {
+  const int b = templ.size;
+  const double r = s.radius();
+  thread_local RefineTerms computed;
+  if (given == nullptr || given->size != b) {
+    computed.Compute(templ);
+    given = &computed;
+  }
+  const std::vector<Eigen::Vector4f>& jac = given->jac;
+  const Eigen::Matrix4d h = given->normal.cast<double>();
   const Eigen::LDLT<Eigen::Matrix4d> solver(h);
   if (solver.info() != Eigen::Success) return ParabolaRefine(s, best);
   Eigen::Vector2d d(best.x(), best.y());
@@ -528,14 +541,14 @@ MatchResult MatchBlock(const Patch& templ, const Patch& window, const BlockMatch
 }
 
 Eigen::Vector2d RefineOffset(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
-                             Eigen::Vector2i best) {
+                             Eigen::Vector2i best, const RefineTerms* terms) {
   CV_Assert(window.size >= templ.size && (window.size - templ.size) % 2 == 0);
   CostSurface surface(templ, window, options.cost);
   Eigen::Vector2d sub = Eigen::Vector2d::Zero();
   if (options.subpixel == Subpixel::kParabola) {
     sub = ParabolaRefine(surface, best);
   } else if (options.subpixel == Subpixel::kLeastSquares) {
-    sub = LeastSquaresRefine(templ, window, surface, best);
+    sub = LeastSquaresRefine(templ, window, surface, best, terms);
   }
   return Eigen::Vector2d(best.x(), best.y()) + sub;
 }

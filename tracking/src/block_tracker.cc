@@ -202,6 +202,7 @@ void BlockTracker::Start(const cv::Mat& frame, const landmarks::Shape& shape_in_
     p.in_stab = shape_in_image[i];
     SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, m.block), m.block, &p.first);
     if (options_.mask_background) p.first.weight = FaceWeights(outline, p.in_stab, m.block, 1.0);
+    p.first_terms.Compute(p.first);
     if (pyramid) {
       SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, HalfBlock(m), 2.0), HalfBlock(m),
                   &p.first_half);
@@ -250,7 +251,7 @@ BlockTracker::PointMatch BlockTracker::MatchPoint(const cv::Mat& gray, PointStat
   const bool anchored = by_first.ncc >= options_.anchor_min_ncc;
   const MatchResult& chosen = anchored ? by_first : by_prev;
   out.position = centre_in_frame + RefineOffset(anchored ? p.first : p.prev, window, m,
-                                                RoundVec(chosen.offset));
+                                                RoundVec(chosen.offset), anchored ? &p.first_terms : nullptr);
   out.ncc = chosen.ncc;
   out.anchored = anchored;
   out.first_ncc = by_first.ncc;

@@ -91,10 +91,21 @@ MatchResult MatchBlock(const Patch& templ, const Patch& window, const BlockMatch
 MatchResult MatchBlockNear(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
                            Eigen::Vector2i centre, int radius);
 
+// The template's terms of the least-squares refinement (Subpixel::kLeastSquares): its weighted
+// gradient Jacobian per sample and their 4x4 normal matrix. They depend on the template alone, so
+// a template that stays (the first-frame one) computes them once (issue 7).
+struct RefineTerms {
+  int size = 0;  // template side they were computed for (0: none)
+  std::vector<Eigen::Vector4f> jac;
+  Eigen::Matrix4f normal = Eigen::Matrix4f::Zero();
+  void Compute(const Patch& templ);
+};
+
 // Sub-pixel position (options.subpixel) of the integer offset `best` of `templ` in `window`, as
 // an offset from the window centre; lets a caller search with kNone and refine only the winner.
+// `terms`: templ's RefineTerms when the caller keeps them (else computed here; the same result).
 Eigen::Vector2d RefineOffset(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
-                             Eigen::Vector2i best);
+                             Eigen::Vector2i best, const RefineTerms* terms = nullptr);
 
 // Sizes of the half-resolution template and window used by kPyramid.
 int HalfBlock(const BlockMatchOptions& options);

@@ -190,6 +190,7 @@ class BlockTracker {
  private:
   struct PointState {
     Patch first, first_half;  // first-frame template (and half resolution for kPyramid)
+    RefineTerms first_terms;  // the first template's least-squares terms (computed once)
     Patch prev, prev_half;    // previous-frame template
     Eigen::Vector2d in_stab = Eigen::Vector2d::Zero();   // position, stabilised frame (px)
     Eigen::Vector2d velocity = Eigen::Vector2d::Zero();  // last motion in the frame it is matched in
