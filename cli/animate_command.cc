@@ -41,20 +41,6 @@ struct AnimateArgs {
   int64_t frame = -1;  // --frame: the frame of a track FACE; -1: its first successful one
 };
 
-// The photograph FACE's points are on: an image, or a video (its first frame, where a track
-// starts).
-cv::Mat ReadPhoto(const std::string& path) {
-  cv::Mat photo = capture::ReadImage(path, cv::IMREAD_COLOR);
-  if (!photo.empty()) return photo;
-  try {
-    auto source = capture::OpenFrameSource(path);
-    capture::Frame frame;
-    if (source->Read(&frame)) return frame.bgr;
-  } catch (const Error&) {
-  }
-  throw Error("--hair " + path + ": neither an image OpenCV can read nor a video with a frame");
-}
-
 // The expression from the library (an average, or the person's latest entry) or a motion file.
 averaging::Expression LoadExpression(const AnimateArgs& a, std::optional<normalize::Motion>* motion) {
   if (!a.motion.empty()) {
@@ -126,7 +112,7 @@ void RunAnimate(const AnimateArgs& a, const GlobalFlags& flags) {
   const CaricatureMaker maker(a.caricature);
   const landmarks::Shape face =
       ReadOneFace(a.face, a.frame >= 0 ? std::optional<int64_t>(a.frame) : std::nullopt).shape_in_image;
-  const cv::Mat photo = a.hair.empty() ? cv::Mat() : ReadPhoto(a.hair);
+  const cv::Mat photo = a.hair.empty() ? cv::Mat() : ReadHairPhoto(a.hair);
   const MadeCaricature car = maker.Make(face, photo);
   std::optional<normalize::Motion> motion;
   const averaging::Expression expression = LoadExpression(a, &motion);

@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/core/utils/logger.hpp>
 
 #include "cli_util.h"
 #include "commands.h"
@@ -27,6 +28,9 @@ int expcap::cli::Main(int argc, char** argv) {
                    ": capture facial expressions from recorded video and put them onto caricatures",
                "expcap"};
   app.require_subcommand(1);
+  // OpenCV's own warnings (e.g. imread's "can't open/read file") would be a second line beside
+  // the command's one-line error that says the same.
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
   app.set_version_flag("--version", "expcap " EXPCAP_VERSION);
   expcap::cli::GlobalFlags flags;
   app.add_flag("-q,--quiet", flags.quiet, "No progress output on stderr");

@@ -24,7 +24,7 @@ namespace expcap::cli {
 namespace {
 
 struct SpeakArgs {
-  std::string face, text, text_file, output, csv, cues, sheet, mouth_population;
+  std::string face, text, text_file, output, csv, cues, sheet, mouth_population, hair;
   double rate = speech::MoraTimingOptions{}.morae_per_second;
   double fps = speech::SpeakOptions{}.fps;
   bool no_audio = false;
@@ -81,6 +81,7 @@ void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
     if (!args.mouth_population.empty()) {
       RequireNotAnInput(path, args.mouth_population, option, "mouth population (--mouth-population)");
     }
+    if (!args.hair.empty()) RequireNotAnInput(path, args.hair, option, "photograph (--hair)");
   }
 
   speech::SpeakOptions so;
@@ -105,7 +106,11 @@ void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
   }
 
   const FaceInput input = ReadOneFace(args.face, args.frame >= 0 ? std::optional<int64_t>(args.frame) : std::nullopt);
-  const caricature::Caricature c = maker.Make(input.shape_in_image).caricature;
+  const cv::Mat photo = args.hair.empty() ? cv::Mat() : ReadHairPhoto(args.hair);
+  const MadeCaricature made = maker.Make(input.shape_in_image, photo);
+  const caricature::Caricature& c = made.caricature;
+  speech::SpeechRenderOptions render;
+  render.hair = made.hair_in_image;
   if (!c.adjustment.ok() && !flags.quiet) {
     std::fprintf(stderr, "expcap: warning: %s: the caricature breaks %zu drawing constraints after the adjustment\n",
                  input.name.c_str(), c.adjustment.after.size());
@@ -142,7 +147,7 @@ void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
   }
   {
     ProgressBar bar("speak", flags.quiet);
-    speech::WriteSpeechVideo(u, args.output, {}, bar.AsCallback());
+    speech::WriteSpeechVideo(u, args.output, render, bar.AsCallback());
   }
   if (!args.csv.empty()) speech::WriteSpeechTrackCsv(u, args.csv, args.face);
   if (!args.cues.empty()) {
@@ -152,7 +157,9 @@ void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
       speech::WriteCuesJson(u, args.cues, args.output);
     }
   }
-  if (!args.sheet.empty()) speech::WriteMouthSheet(model, args.sheet, std::filesystem::path(args.face).filename().string());
+  if (!args.sheet.empty()) {
+    speech::WriteMouthSheet(model, args.sheet, std::filesystem::path(args.face).filename().string(), render);
+  }
   std::printf("said \"%s\" (%s): %zu morae, %.2f s, %zu frames at %s fps, timing from %s%s\n",
               speech::MoraeToKana(u.reading.morae).c_str(), speech::MoraeToRomaji(u.reading.morae).c_str(),
               u.reading.morae.size(), u.duration_s, u.frames.size(), FormatNumber(u.fps).c_str(),
@@ -186,6 +193,8 @@ void RegisterSpeak(CLI::App& app, const GlobalFlags& flags) {
   sub->add_option("--rate", args->rate, "Speaking rate, morae per second")->capture_default_str();
   sub->add_option("--fps", args->fps, "Frames per second of the video")->capture_default_str();
   sub->add_flag("--no-audio", args->no_audio, "No sound: mouth timing from the mora model");
+  sub->add_option("--hair", args->hair,
+                  "The photograph FACE's points are on (or a video: its first frame): hair from it");
   sub->add_option("-o,--output", args->output, "Output video (.mp4)")->required();
   sub->add_option("--csv", args->csv, "Also write the 59 points of every frame (track CSV)");
   sub->add_option("--cues", args->cues, "Also write the mouth cues and phonemes (.json or .tsv)");

@@ -28,6 +28,7 @@ void SpeakOptions::Check() const {
 void SpeechRenderOptions::Check() const {
   Require(face_px >= 64 && face_px <= 4096, "face size must be in [64, 4096] px");
   Require(std::isfinite(line_width) && line_width > 0 && line_width <= 20, "line width must be in (0, 20] px");
+  if (hair) hair->Check();
 }
 
 Utterance Speak(const MouthModel& model, std::string_view text, const SpeakOptions& options) {
@@ -205,9 +206,11 @@ viz::FaceDrawingOptions DrawingOptions(const SpeechRenderOptions& render, int px
 // One frame: the line drawing (viz::RenderFaceDrawing, the page fixed once for the utterance so
 // the face does not jitter) with the mouth painted under its strokes.
 cv::Mat RenderFrame(const landmarks::Shape& shape, const landmarks::Shape& closed,
-                    const viz::FaceDrawingOptions& o, const landmarks::Affine2d& page_from_shape) {
+                    const viz::FaceDrawingOptions& o, const landmarks::Affine2d& page_from_shape,
+                    const std::optional<viz::MaskLayer>& hair) {
   viz::FaceDrawingExtras extras;
   extras.page_from_shape = page_from_shape;
+  extras.hair = hair;
   cv::Mat page = viz::RenderFaceDrawing(shape, o, extras);
   PaintMouth(page, landmarks::Apply(page_from_shape, shape), landmarks::Apply(page_from_shape, closed));
   return page;
@@ -232,7 +235,8 @@ void WriteSpeechVideo(const Utterance& u, const std::filesystem::path& path, con
   render.Check();
   Require(!u.frames.empty(), "nothing to render: no frames");
   const viz::FaceDrawingOptions o = DrawingOptions(render, 2 * (render.face_px / 2));
-  const landmarks::Affine2d page_from_shape = viz::FitPageFromShape(PageReference(u.closed_mouth, u.frames), o);
+  const landmarks::Affine2d page_from_shape =
+      viz::FitPageFromShape(PageReference(u.closed_mouth, u.frames), o, render.hair);
   capture::VideoWriterOptions vo;
   vo.fps = u.fps;
   if (u.audio) vo.audio.sample_rate = u.audio->sample_rate;
@@ -240,7 +244,7 @@ void WriteSpeechVideo(const Utterance& u, const std::filesystem::path& path, con
   if (u.audio) writer->WriteAudio(u.audio->samples);
   const auto total = static_cast<int64_t>(u.frames.size());
   for (size_t i = 0; i < u.frames.size(); ++i) {
-    writer->Write(RenderFrame(u.frames[i], u.closed_mouth, o, page_from_shape));
+    writer->Write(RenderFrame(u.frames[i], u.closed_mouth, o, page_from_shape, render.hair));
     ReportProgress(progress, static_cast<int64_t>(i) + 1, total);
   }
   writer->Close();
@@ -257,21 +261,22 @@ const char* LipsName(const Membership& m) {
 
 // One model's cells (7 of them): the face as given, then closed, a, i, u, e, o, each labelled with its
 // measured opening and width over W0; `letter` counts the cells across the sheet.
-void AddMouthCells(const MouthModel& model, const viz::FaceDrawingOptions& o, char* letter,
+void AddMouthCells(const MouthModel& model, const viz::FaceDrawingOptions& o,
+                   const std::optional<viz::MaskLayer>& hair, char* letter,
                    std::vector<cv::Mat>* frames, std::vector<std::string>* labels) {
   const std::vector<Viseme> shown = {Viseme::kClosed, Viseme::kA, Viseme::kI, Viseme::kU, Viseme::kE, Viseme::kO};
   std::vector<landmarks::Shape> shapes;
   for (Viseme v : shown) shapes.push_back(model.Shape(v));
   const landmarks::Shape closed = model.Shape(Viseme::kClosed);
-  const landmarks::Affine2d page_from_shape = viz::FitPageFromShape(PageReference(closed, shapes), o);
+  const landmarks::Affine2d page_from_shape = viz::FitPageFromShape(PageReference(closed, shapes), o, hair);
   const double w0 = model.closed().width;
   char buf[160];
-  frames->push_back(RenderFrame(model.face(), closed, o, page_from_shape));
+  frames->push_back(RenderFrame(model.face(), closed, o, page_from_shape, hair));
   std::snprintf(buf, sizeof buf, "(%c) %s mouth, %s lips", (*letter)++, ClassName(model.width_membership()),
                 LipsName(model.thickness_membership()));
   labels->push_back(buf);
   for (size_t k = 0; k < shown.size(); ++k) {
-    frames->push_back(RenderFrame(shapes[k], closed, o, page_from_shape));
+    frames->push_back(RenderFrame(shapes[k], closed, o, page_from_shape, hair));
     // (A closed mouth measures 1e-16 W0 either way: shown as 0.00, not -0.00.)
     const double open = MeasureOpening(shapes[k], model.face()) / w0;
     std::snprintf(buf, sizeof buf, "(%c) %s: open %.2f, wide %.2f", (*letter)++,
@@ -289,7 +294,7 @@ void WriteMouthSheet(const MouthModel& model, const std::filesystem::path& path,
   std::vector<cv::Mat> frames;
   std::vector<std::string> labels;
   char letter = 'a';
-  AddMouthCells(model, DrawingOptions(render, 320), &letter, &frames, &labels);
+  AddMouthCells(model, DrawingOptions(render, 320), render.hair, &letter, &frames, &labels);
   viz::ContactSheetOptions so;
   so.columns = 4;
   so.cell_width_px = 300;
@@ -305,6 +310,7 @@ void WriteMouthSheets(const std::vector<std::pair<const MouthModel*, std::string
                       const SpeechRenderOptions& render) {
   render.Check();
   Require(!models.empty(), "mouth sheets: no face");
+  Require(!render.hair, "mouth sheets: a hair layer belongs to one face, not to a sheet of several");
   Require(cell_px >= 64 && cell_px <= 1024, "mouth sheets: cell size must be in [64, 1024] px");
   std::vector<cv::Mat> frames;
   std::vector<std::string> labels;
@@ -313,7 +319,7 @@ void WriteMouthSheets(const std::vector<std::pair<const MouthModel*, std::string
     Require(model != nullptr, "mouth sheets: no model");
     std::vector<cv::Mat> f;
     std::vector<std::string> l;
-    AddMouthCells(*model, DrawingOptions(render, cell_px), &letter, &f, &l);
+    AddMouthCells(*model, DrawingOptions(render, cell_px), std::nullopt, &letter, &f, &l);
     char buf[160];
     std::snprintf(buf, sizeof buf, "(%c) %s: F %.2f, %.2f, %.2f", letter - 7, name.c_str(), model->width_factor(),
                   model->opening_factor(), model->thickness_factor());

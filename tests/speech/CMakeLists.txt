@@ -9,5 +9,5 @@ expcap_add_test(speech population SRCS population_test.cc LINK expcap::speech ex
 expcap_add_test(speech synth SRCS synth_test.cc LINK expcap::speech expcap::samples expcap::caricature)
 expcap_add_test(speech sequence SRCS sequence_test.cc LINK expcap::speech expcap::samples)
 expcap_add_test(speech speak_cli SRCS speak_cli_test.cc
-  LINK expcap::landmarks expcap::samples expcap::caricature expcap::speech nlohmann_json::nlohmann_json)
+  LINK expcap::landmarks expcap::samples expcap::caricature expcap::speech expcap::capture nlohmann_json::nlohmann_json)
 add_dependencies(speech_speak_cli expcap)

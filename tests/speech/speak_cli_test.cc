@@ -1,13 +1,16 @@
 // `expcap speak` end to end: a generated face says a sentence; the MP4 has an AAC stream as long as
 // the video (within a frame), the cues are contiguous and match the track, and bad input gives a
 // one-line error and writes nothing.
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "expcap/capture/image_io.h"
 #include "expcap/caricature/eigenspace.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/landmarks/image_landmarks.h"
@@ -166,6 +169,50 @@ std::filesystem::path WriteIbug68(const TempDir& dir, const std::string& name, d
   const auto path = dir / name;
   landmarks::WritePtsRaw(p, path);
   return path;
+}
+
+// --hair: the hair of the photograph the points are on, drawn under the lines of every frame and
+// of the sheet (as `expcap caricature --hair`). A generated portrait with dark hair: the sheet
+// with it has the hair's dark mass above each face, the one without has only lines; a photograph
+// that cannot be read is a one-line error before anything is written.
+TEST(SpeakCli, TheHairOfThePhotographIsDrawn) {
+  if (ExpcapBinary().empty()) GTEST_SKIP() << "expcap binary unknown";
+  TempDir dir;
+  samples::Person person = samples::MakePerson(3, 303);
+  person.look.hair = {25, 25, 30};
+  samples::ClipOptions co;
+  co.expression = samples::Expression::kNeutral;
+  co.frames = 1;
+  co.width = co.height = 512;
+  co.iod_px = 110;
+  const samples::ClipGenerator clip(person, co);
+  landmarks::Shape truth;
+  const cv::Mat frame = clip.RenderFrame(0, &truth);
+  std::vector<uint8_t> png;
+  ASSERT_TRUE(capture::EncodeImage(".png", frame, png));
+  std::ofstream(dir / "photo.png", std::ios::binary).write(reinterpret_cast<const char*>(png.data()),
+                                                            static_cast<std::streamsize>(png.size()));
+  landmarks::WritePts(truth, dir / "photo.pts");
+  const std::string bin = Q(ExpcapBinary()) + " -q speak " + Q(dir / "photo.pts") + " --text あ --no-audio ";
+  ASSERT_EQ(RunCommand(bin + "-o " + Q(dir / "plain.mp4") + " --sheet " + Q(dir / "plain.png")).exit_code, 0);
+  const auto r = RunCommand(bin + "--hair " + Q(dir / "photo.png") + " -o " + Q(dir / "hair.mp4") + " --sheet " +
+                            Q(dir / "hair.png"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto dark = [](const std::filesystem::path& p) {
+    const cv::Mat grey = capture::ReadImage(p, cv::IMREAD_GRAYSCALE);
+    return grey.empty() ? -1 : cv::countNonZero(grey < 60);
+  };
+  const int plain = dark(dir / "plain.png"), hair = dark(dir / "hair.png");
+  std::printf("dark pixels of the sheet: %d without --hair, %d with\n", plain, hair);
+  ASSERT_GT(plain, 0);
+  EXPECT_GT(hair - plain, plain);  // the hair adds more dark than all the lines, mouths and labels
+  EXPECT_TRUE(std::filesystem::exists(dir / "hair.mp4"));
+
+  const auto bad = RunCommand(bin + "--hair " + Q(dir / "missing.png") + " -o " + Q(dir / "bad.mp4"));
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.err.find("--hair"), std::string::npos) << bad.err;
+  EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "bad.mp4"));
 }
 
 TEST(SpeakCli, AnOpenMouthIsSaidInOneLine) {

@@ -18,6 +18,7 @@
 #include "expcap/speech/synth.h"
 #include "expcap/speech/text.h"
 #include "expcap/speech/timing.h"
+#include "expcap/viz/face_drawing.h"
 
 namespace expcap::speech {
 
@@ -60,6 +61,9 @@ struct SpeechRenderOptions {
   int face_px = 480;       // the face's larger side on the canvas, pixels
   double line_width = 2.0;
   bool show_points = false;
+  // The hair, in the frame of the utterance's shapes (e.g. cli's HairOnCaricature): drawn filled
+  // under the lines of every frame and sheet cell (paper 3.3, Fig. 2f), and kept on the page.
+  std::optional<viz::MaskLayer> hair;
   void Check() const;
 };
 
