@@ -114,9 +114,9 @@ struct AdjustmentSummary {
 struct Animation {
   std::vector<AnimationFrame> frames;
   double fps = 25.0;
-  // Output frame k shows time own_frame_of(k) of the expression (after extrapolation, before
-  // resampling): frames (k) * (own - 1) / (frames - 1), 0-based; how a caller maps the
-  // expression's own frame numbers onto the output's.
+  // The expression's own frame count (after extrapolation, before resampling): output frame k
+  // (0-based) shows its frame k * (own_frames - 1) / (frames.size() - 1), which is how a caller
+  // maps the expression's frame numbers onto the output's (animate's --sheet-frames).
   int own_frames = 0;
   PartScales scales;                      // the per-part factors applied (gain included)
   landmarks::Shape caricature_in_canonical;  // the neutral caricature, its own canonical frame
