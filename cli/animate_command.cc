@@ -138,13 +138,9 @@ void RunAnimate(const AnimateArgs& a, const GlobalFlags& flags) {
     std::vector<std::string> labels;
     // Sheet frames count the expression's own frames (an average's 21), shown at their time in
     // the output, which may have been resampled to another rate.
-    const int out_frames = renderer.num_frames();
     for (int f : a.sheet_frames) {
       const int own = std::min(f, anim.own_frames) - 1;
-      const int k = anim.own_frames > 1 && out_frames > 1
-                        ? static_cast<int>(std::lround(static_cast<double>(own) * (out_frames - 1) /
-                                                       (anim.own_frames - 1)))
-                        : std::min(own, out_frames - 1);
+      const int k = anim.OutputFrameOf(own);
       cells.push_back(renderer.Render(k));
       char label[64];
       std::snprintf(label, sizeof(label), "frame %d (%.2f s)", own + 1, k / anim.fps);

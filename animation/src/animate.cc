@@ -175,7 +175,25 @@ Affine2d PoseTransform(const Pose& pose, double gain, bool scale) {
   return t;
 }
 
+// Output frame k of `total` shows the expression's own frame k * (own - 1) / (total - 1): the
+// own frames spread evenly over the output, first and last kept.
+double OwnFrameOf(int k, int own, int total) {
+  return total > 1 ? static_cast<double>(k) * (own - 1) / (total - 1) : 0.0;
+}
+
 }  // namespace
+
+double Animation::OwnFrameAt(int k) const {
+  return OwnFrameOf(k, own_frames, static_cast<int>(frames.size()));
+}
+
+int Animation::OutputFrameOf(int own) const {
+  const int total = static_cast<int>(frames.size());
+  if (total == 0) return 0;
+  own = std::clamp(own, 0, std::max(0, own_frames - 1));
+  if (own_frames <= 1 || total <= 1) return std::min(own, total - 1);
+  return static_cast<int>(std::lround(static_cast<double>(own) * (total - 1) / (own_frames - 1)));
+}
 
 landmarks::ShapeSequence Animation::ToSequence(const std::string& source,
                                                const std::string& generator) const {
@@ -261,7 +279,7 @@ Animation Animate(const averaging::Expression& expression, const Shape& referenc
     const landmarks::Shape motion = ScaleDisplacement(track[static_cast<size_t>(j)], out.scales);
     Affine2d pose = landmarks::IdentityAffine();
     if (!poses.empty()) {
-      double u = total > 1 ? static_cast<double>(j) * (own - 1) / (total - 1) : 0.0;
+      double u = OwnFrameOf(j, own, total);
       if (options.extrapolation > 0) u = std::min(u, static_cast<double>(expression.apex_index));
       pose = PoseTransform(PoseAt(poses, u), options.head_motion, options.head_scale);
       f.head_in_image = landmarks::Compose(

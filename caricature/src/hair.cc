@@ -153,9 +153,9 @@ cv::Mat NearestDistance(const cv::Mat& lab, const std::vector<Feature>& centres)
 // temples where it looks like that hair; the hairline band joins `rim` as an anchor of the
 // components kept. False when the photograph shows too little background outside the head to
 // model it.
-bool RegionsHair(const cv::Mat& image_bgr, const cv::Mat& work, const Affine2d& work_from_image,
-                 const cv::Mat& face_mask, const cv::Mat& skin_area, const cv::Mat& skin,
-                 const cv::Mat& region, cv::Mat* rim, int brow_x0, int brow_x1,
+bool RegionsHair(const cv::Mat& image_bgr, const cv::Rect& picture, const cv::Mat& work,
+                 const Affine2d& work_from_image, const cv::Mat& face_mask, const cv::Mat& skin_area,
+                 const cv::Mat& skin, const cv::Mat& region, cv::Mat* rim, int brow_x0, int brow_x1,
                  const Vec& centre_work, double rx, double ry, const HairOptions& o, cv::Mat* hair) {
   const double u = o.work_iod_px;
   // Background samples from the photograph's border strips (top, left, right, inside the black
@@ -163,7 +163,6 @@ bool RegionsHair(const cv::Mat& image_bgr, const cv::Mat& work, const Affine2d& 
   // strips, whatever the photograph's size.
   const double work_per_image = std::sqrt(std::abs(work_from_image.leftCols<2>().determinant()));
   const double s = std::min(1.0, work_per_image);
-  const cv::Rect picture = capture::PictureArea(image_bgr);
   if (picture.width < 8 || picture.height < 8) return false;
   const int band = std::max(2, static_cast<int>(std::lround(o.border_band * std::min(picture.width, picture.height))));
   const double grow = o.border_head_clearance;
@@ -461,8 +460,9 @@ HairLayer ExtractHair(const cv::Mat& image_bgr, const Shape& face, const HairOpt
   // Pixels that came from outside the photograph's picture are never hair: neither the border
   // replicated nor black bars around the picture (a portrait video letterboxed into a landscape
   // frame), dark and next to the head.
+  const cv::Rect picture = capture::PictureArea(image_bgr);
   cv::Mat picture_mask(image_bgr.size(), CV_8U, cv::Scalar(0));
-  picture_mask(capture::PictureArea(image_bgr)).setTo(255);
+  picture_mask(picture).setTo(255);
   cv::Mat inside_photo;
   cv::warpAffine(picture_mask, inside_photo, m, work_size,
                  cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
@@ -556,8 +556,8 @@ HairLayer ExtractHair(const cv::Mat& image_bgr, const Shape& face, const HairOpt
         brow_x1 = std::max(brow_x1, static_cast<int>(std::ceil(bx)));
       }
     }
-    if (!RegionsHair(image_bgr, work, work_from_image, face_mask, skin_area, skin, region, &rim, brow_x0,
-                     brow_x1, centre_work, rx, ry, o, &hair)) {
+    if (!RegionsHair(image_bgr, picture, work, work_from_image, face_mask, skin_area, skin, region,
+                     &rim, brow_x0, brow_x1, centre_work, rx, ry, o, &hair)) {
       rule = HairRule::kDark;  // too few background pixels to model (a close-up)
     }
   }

@@ -98,6 +98,18 @@ TEST(Animate, ARateResamplesKeepingTheDuration) {
     for (size_t k = 0; k < a.frames.size(); ++k) {
       EXPECT_LT(MaxDistance(a.frames[k].in_image, expected.frames[k].shape), 1e-9) << k;
     }
+    // The expression's own frame j (at j / 12.5 s) maps to the output frame nearest that time
+    // (how --sheet-frames finds its frames), and back.
+    for (int j = 0; j < a.own_frames; ++j) {
+      const int k = a.OutputFrameOf(j);
+      ASSERT_GE(k, 0);
+      ASSERT_LT(k, c.frames);
+      EXPECT_LE(std::abs(k / a.fps - j / 12.5), 0.5 / a.fps + 1e-9) << c.fps << " " << j;
+      EXPECT_NEAR(a.OwnFrameAt(k), j, 0.5 * 12.5 / a.fps + 1e-9) << c.fps << " " << j;
+    }
+    EXPECT_EQ(a.OutputFrameOf(a.own_frames - 1), c.frames - 1);
+    EXPECT_EQ(a.OutputFrameOf(1000), c.frames - 1);  // clamped
+    EXPECT_DOUBLE_EQ(a.OwnFrameAt(c.frames - 1), 20.0);
   }
   // A recording at 25 fps is left frame for frame by the floor.
   expression.fps = 25;

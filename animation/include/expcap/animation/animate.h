@@ -115,8 +115,7 @@ struct Animation {
   std::vector<AnimationFrame> frames;
   double fps = 25.0;
   // The expression's own frame count (after extrapolation, before resampling): output frame k
-  // (0-based) shows its frame k * (own_frames - 1) / (frames.size() - 1), which is how a caller
-  // maps the expression's frame numbers onto the output's (animate's --sheet-frames).
+  // (0-based) shows its frame OwnFrameAt(k) = k * (own_frames - 1) / (frames.size() - 1).
   int own_frames = 0;
   PartScales scales;                      // the per-part factors applied (gain included)
   landmarks::Shape caricature_in_canonical;  // the neutral caricature, its own canonical frame
@@ -124,6 +123,11 @@ struct Animation {
   AdjustmentSummary adjustments;
   // The frames as a track in the caricature's image coordinates (every frame successful),
   // timestamps k / fps; `source` and `generator` for its metadata.
+  // The expression's own (0-based, fractional) frame shown by output frame k.
+  double OwnFrameAt(int k) const;
+  // The output frame nearest to the expression's own frame `own` (0-based; clamped to the
+  // output): how animate's --sheet-frames, which count the expression's frames, find theirs.
+  int OutputFrameOf(int own) const;
   landmarks::ShapeSequence ToSequence(const std::string& source,
                                       const std::string& generator) const;
 };
