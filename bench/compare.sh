@@ -16,7 +16,9 @@
 # other builds); the load (uptime) is printed with each clip. Nothing is committed; everything
 # goes to a temporary folder.
 #   bench/compare.sh [BUILD_DIR] [OUT_DIR]
-# EXPCAP_COMPARE_PARTS (default "annotated videos generated") picks the parts to run.
+# EXPCAP_COMPARE_PARTS (default "annotated videos generated") picks the parts to run;
+# EXPCAP_COMPARE_ROUNDS (default 3) how many interleaved rounds of decoding alone and expcap are
+# timed on each clip (the medians are printed, with the range: one run of 0.2 s is noise).
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 build="${1:-$here/build}"
@@ -26,6 +28,8 @@ expcap="$build/cli/expcap"
 lk="$build/bench/lk_track"
 data="${EXPCAP_SHARED_DATA:-$here/../shared/data}"
 parts=" ${EXPCAP_COMPARE_PARTS:-annotated videos generated} "
+rounds="${EXPCAP_COMPARE_ROUNDS:-3}"
+[[ "$rounds" =~ ^[1-9][0-9]*$ ]] || { echo "compare.sh: EXPCAP_COMPARE_ROUNDS must be a positive integer" >&2; exit 1; }
 for b in "$expcap" "$lk"; do [[ -x "$b" ]] || { echo "compare.sh: $b not built" >&2; exit 1; }; done
 
 # cpu CMD...: runs CMD, prints its user+sys CPU seconds; its wall seconds go to $out/wall.txt.
@@ -36,17 +40,31 @@ cpu() {
   awk '{printf "%.3f", $3}' "$out/time.txt" >"$out/wall.txt"
 }
 
+# median V...: the median of the numbers given (the mean of the middle two of an even count).
+median() { printf "%s\n" "$@" | sort -g | awk '{v[NR] = $1} END {m = int((NR + 1) / 2); printf "%.3f", NR % 2 ? v[m] : (v[m] + v[m + 1]) / 2}'; }
+# range V...: "min-max" of the numbers given.
+range() { printf "%s\n" "$@" | sort -g | awk 'NR == 1 {lo = $1} {hi = $1} END {printf "%.2f-%.2f", lo, hi}'; }
+
 # run_all NAME VIDEO: decode floors and the four trackers on VIDEO; CSVs in $out/NAME.*.csv.
 run_all() {
   local name="$1" video="$2"
   local frames dec probe t_def t_d1 t_d10 t_lk
   frames=$("$expcap" -q probe --count --json "$video" | awk -F': ' '/decoded_frames/ {gsub(",","",$2); print $2}')
-  local w_dec w_def w_d10
-  dec=$(cpu ffmpeg -v error -threads 1 -i "$video" -f null -)
-  w_dec=$(cat "$out/wall.txt")
+  local w_dec w_def w_d10 r
+  local -a c_decs w_decs c_defs w_defs
   probe=$(cpu "$expcap" -q probe --count "$video")
-  t_def=$(cpu "$expcap" track "$video" --init auto -o "$out/$name.expcap.json" --csv "$out/$name.expcap.csv")
-  w_def=$(cat "$out/wall.txt")
+  # Decoding alone and expcap, interleaved, so both see the same load; the last round's track
+  # is the one scored.
+  for ((r = 0; r < rounds; ++r)); do
+    c_decs+=("$(cpu ffmpeg -v error -threads 1 -i "$video" -f null -)")
+    w_decs+=("$(cat "$out/wall.txt")")
+    c_defs+=("$(cpu "$expcap" track "$video" --init auto -o "$out/$name.expcap.json" --csv "$out/$name.expcap.csv")")
+    w_defs+=("$(cat "$out/wall.txt")")
+  done
+  dec=$(median "${c_decs[@]}")
+  w_dec=$(median "${w_decs[@]}")
+  t_def=$(median "${c_defs[@]}")
+  w_def=$(median "${w_defs[@]}")
   local stats cross cross_d1
   stats=$(grep -o "[0-9]* refits" "$out/stderr.txt" | head -1)
   cross=$(grep -o "contour crossings on .*" "$out/stderr.txt" | head -1)
@@ -55,12 +73,12 @@ run_all() {
   t_d10=$(cpu "$expcap" -q track "$video" --tracker dlib --dlib-detect-every 10 -o "$out/$name.dlib10.json" --csv "$out/$name.dlib10.csv")
   w_d10=$(cat "$out/wall.txt")
   t_lk=$(cpu "$lk" "$video" "$out/$name.lk.csv")
-  echo "$name: $frames frames; CPU s (x decode, ms/frame): decode $dec, probe $probe;" \
+  echo "$name: $frames frames; CPU s (x decode, ms/frame; decode and expcap medians of $rounds rounds): decode $dec, probe $probe;" \
     "expcap $t_def ($(awk -v a="$t_def" -v b="$dec" -v n="$frames" 'BEGIN {printf "%.1fx, %.2f", a/b, 1000*a/n}'); $stats)," \
     "dlib every frame $t_d1 ($(awk -v a="$t_d1" -v b="$dec" -v n="$frames" 'BEGIN {printf "%.1fx, %.2f", a/b, 1000*a/n}'))," \
     "dlib detect/10 $t_d10 ($(awk -v a="$t_d10" -v b="$dec" -v n="$frames" 'BEGIN {printf "%.1fx, %.2f", a/b, 1000*a/n}'))," \
     "LK $t_lk ($(awk -v a="$t_lk" -v b="$dec" -v n="$frames" 'BEGIN {printf "%.1fx, %.2f", a/b, 1000*a/n}'))"
-  echo "$name: wall s (x decode's wall): decode $w_dec, expcap $w_def" \
+  echo "$name: wall s (x decode's wall; medians of $rounds interleaved rounds, range): decode $w_dec ($(range "${w_decs[@]}")), expcap $w_def ($(range "${w_defs[@]}"))" \
     "($(awk -v a="$w_def" -v b="$w_dec" 'BEGIN {printf "%.1fx", a/b}'))," \
     "dlib detect/10 $w_d10 ($(awk -v a="$w_d10" -v b="$w_dec" 'BEGIN {printf "%.1fx", a/b}'));" \
     "load $(cut -d' ' -f1 /proc/loadavg)"
