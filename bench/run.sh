@@ -35,7 +35,7 @@ clip_bench() {
   run "decode only (probe --count)" "$expcap" -q probe --count "$video"; echo; local dec="$last_wall"
   run "track (default)" "$expcap" -q track "$video" --init auto -o "$work/t.json"
   awk -v a="$last_wall" -v b="$dec" -v n="$frames" 'BEGIN {printf "  %5.2fx decode, %6.2f ms/frame\n", a/b, 1000*a/n}'
-  run "track --refit-every 0 --segment-every 0" "$expcap" -q track "$video" --init auto -o "$work/t.json" --refit-every 0 --segment-every 0
+  run "track --refit-every 0" "$expcap" -q track "$video" --init auto -o "$work/t.json" --refit-every 0
   awk -v a="$last_wall" -v b="$dec" -v n="$frames" 'BEGIN {printf "  %5.2fx decode, %6.2f ms/frame\n", a/b, 1000*a/n}'
   run "track --tracker dlib" "$expcap" -q track "$video" --tracker dlib -o "$work/t.json"
   awk -v a="$last_wall" -v b="$dec" -v n="$frames" 'BEGIN {printf "  %5.2fx decode, %6.2f ms/frame\n", a/b, 1000*a/n}'
@@ -60,9 +60,9 @@ ffmpeg -v error -stream_loop 11 -i "$base" -c copy -y "$work/long.mp4"
 long_frames=$("$expcap" -q probe --count --json "$work/long.mp4" | awk -F': ' '/decoded_frames/ {gsub(",","",$2); print $2}')
 long_s=$(ffprobe -v error -show_entries format=duration -of csv=p=0 "$work/long.mp4")
 echo "memory vs video length: $(basename "$base") and it looped to $long_frames frames ($(awk -v s="$long_s" 'BEGIN {printf "%.1f", s/60}') min)"
-run "track fast, original clip" "$expcap" -q track "$base" --init auto -o "$work/s.json" --csv "$work/s.csv" --refit-every 0 --segment-every 0; echo
+run "track fast, original clip" "$expcap" -q track "$base" --init auto -o "$work/s.json" --csv "$work/s.csv" --refit-every 0; echo
 short_rss="$last_rss"
-run "track fast, looped ~10 min" "$expcap" -q track "$work/long.mp4" --init auto -o "$work/l.json" --csv "$work/l.csv" --refit-every 0 --segment-every 0; echo
+run "track fast, looped ~10 min" "$expcap" -q track "$work/long.mp4" --init auto -o "$work/l.json" --csv "$work/l.csv" --refit-every 0; echo
 long_rss="$last_rss"
 run "track default, looped ~10 min" "$expcap" -q track "$work/long.mp4" --init auto -o "$work/l.json" --csv "$work/l.csv"; echo
 echo "  peak RSS for the 10-minute video: $last_rss MB (default), $long_rss MB (fast); short clip $short_rss MB: growth $((long_rss - short_rss)) MB"

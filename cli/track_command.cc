@@ -1,6 +1,5 @@
 // expcap track VIDEO --init auto|FILE -o TRACK.json [--csv TRACK.csv] [--overlay OUT.mp4]
-//   [--tracker blockmatch|dlib] [--block N] [--search N] [--cost sad|ssd|zncc]
-//   [--strategy full|diamond|pyramid] [--subpixel none|parabola|lsq] ...
+//   [--tracker blockmatch|dlib] [--block N] [--search N] [--refit-every N] ...
 // Tracks the 59 feature points through a video (paper 6.1): block matching in the frame
 // stabilised on the inner eye corners, or the per-frame dlib baseline. Writes the track in
 // original-image pixels with per-frame stabilising transforms and confidences (JSON), the
@@ -37,9 +36,7 @@ struct TrackArgs {
   std::string csv;
   std::string overlay;
   std::string tracker = "blockmatch";
-  std::string cost, strategy, subpixel;
   std::string model;
-  bool no_scale = false, no_mask = false;
   bool no_autorotate = false;
   int dlib_detect_every = 0;
   tracking::TrackVideoOptions options;
@@ -84,34 +81,20 @@ std::string SettingsJson(const TrackArgs& a) {
   return j.dump();
 }
 
-void ParseEnums(TrackArgs& a) {
-  auto& m = a.options.tracker.match;
-  if (!a.cost.empty()) {
-    const auto c = tracking::MatchCostFromName(a.cost);
-    Require(c.has_value(), "--cost: unknown cost '" + a.cost + "' (sad, ssd, zncc)");
-    m.cost = *c;
-  }
-  if (!a.strategy.empty()) {
-    const auto s = tracking::SearchStrategyFromName(a.strategy);
-    Require(s.has_value(),
-            "--strategy: unknown strategy '" + a.strategy + "' (full, diamond, pyramid)");
-    m.strategy = *s;
-  }
-  if (!a.subpixel.empty()) {
-    const auto s = tracking::SubpixelFromName(a.subpixel);
-    Require(s.has_value(),
-            "--subpixel: unknown method '" + a.subpixel + "' (none, parabola, lsq)");
-    m.subpixel = *s;
-  }
-  a.options.tracker.stabilize_scale = !a.no_scale;
-  a.options.tracker.mask_background = !a.no_mask;
+// The matcher's cost, search strategy, sub-pixel method, re-anchoring thresholds, scale
+// stabilisation, background mask, colour segmentation and reference search are not options of
+// the command: no other setting of them beat the defaults on the annotated slice, the generated
+// clips and the real clips together (issue 7: "options that no longer help are removed";
+// tracking/README.md, "Settings that are not options"). They stay in BlockTrackerOptions for the
+// benches and tests that compare them.
+void CheckArgs(const TrackArgs& a) {
   Require(a.tracker == "blockmatch" || a.tracker == "dlib",
           "--tracker: unknown tracker '" + a.tracker + "' (blockmatch, dlib)");
   a.options.Check();
 }
 
 void RunTrack(TrackArgs a, const GlobalFlags& flags) {
-  ParseEnums(a);
+  CheckArgs(a);
   // Outputs are checked before anything is read or written: none may be an input or another output.
   RequireExtension(a.output, {".json"}, "--output", "a .json track");
   RequireOutputFolder(a.output, "--output");
@@ -294,25 +277,6 @@ void RegisterTrack(CLI::App& app, const GlobalFlags& flags) {
       ->capture_default_str();
   cmd->add_option("--search", o.tracker.match.search,
                   "Search range in pixels, stabilised frame")
-      ->capture_default_str();
-  cmd->add_option("--reference-search", o.tracker.reference_search,
-                  "Search range in pixels for the inner eye corners (head motion)")
-      ->capture_default_str();
-  cmd->add_option("--cost", args->cost, "Matching cost: sad, ssd, zncc (default zncc)");
-  cmd->add_option("--strategy", args->strategy,
-                  "Search strategy: full, diamond, pyramid (default diamond)");
-  cmd->add_option("--subpixel", args->subpixel,
-                  "Sub-pixel refinement: none, parabola, lsq (default lsq)");
-  cmd->add_option("--anchor-ncc", o.tracker.anchor_min_ncc,
-                  "NCC above which the first-frame template re-anchors a point")
-      ->capture_default_str();
-  cmd->add_option("--anchor-radius", o.tracker.anchor_radius,
-                  "Search radius (px) of the first-frame template around the previous-frame match")
-      ->capture_default_str();
-  cmd->add_flag("--no-scale", args->no_scale, "Stabilise rotation and translation only");
-  cmd->add_flag("--no-mask", args->no_mask, "Do not mask background pixels out of contour blocks");
-  cmd->add_option("--segment-every", o.segment_every,
-                  "Colour segmentation every N frames to notice a lost face (0: off)")
       ->capture_default_str();
   cmd->add_option("--redetect-every", o.redetect_every,
                   "While the face is lost, try the detector every N frames")

@@ -129,7 +129,7 @@ TEST_F(TrackCli, BadInputsGiveOneLineErrors) {
     landmarks::WritePts(s, Dir() / "outside.pts");
   }
   expect_error(Q(clip_.video) + " --init " + Q(Dir() / "outside.pts"), "outside");
-  expect_error(Q(clip_.video) + " --init auto --cost ncc", "--cost");
+  expect_error(Q(clip_.video) + " --init auto --tracker lk", "--tracker");
   expect_error(Q(clip_.video) + " --init auto --block 12", "block");
   // A video without a face.
   {
