@@ -272,6 +272,62 @@ TEST(BlockTrackerOptions, CheckNamesField) {
   o = {};
   o.match.block = 4;
   EXPECT_THROW(BlockTracker{o}, Error);
+  for (double bad : {-0.01, std::nan("")}) {
+    o = {};
+    o.max_frame_stab_scale_step = bad;
+    try {
+      o.Check();
+      FAIL() << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("max_frame_stab_scale_step"), std::string::npos);
+    }
+  }
+}
+
+// The two inner eye corners give the stabilising scale, and they mislead it (a blink moves
+// them: on the annotated slice's frame 756 the scale jumped ~20 % and the chin's block slid
+// 0.5 IOD, tests/tracking/track_real_test.cc). A still texture; in one frame the neighbourhoods
+// of both corners show the texture scaled by 1.15 about their midpoint: the stabilising scale
+// moves from the last frame's by at most max_frame_stab_scale_step, where without the bound the
+// corners' matches move it farther.
+TEST(BlockTracker, TheStabilisingScaleMovesBoundedFromFrameToFrame) {
+  const cv::Mat texture = testing::Texture(480, 360, 33, 2.0);
+  const Eigen::Vector2d centre(240, 180);
+  const Shape first = testing::GridShape(centre, 18.0);
+  const Eigen::Vector2d a = first[landmarks::kInnerEyeCornerLeft];
+  const Eigen::Vector2d b = first[landmarks::kInnerEyeCornerRight];
+  const Affine2d spread = testing::Similarity(0.5 * (a + b), 0.0, 1.15, {0, 0});
+  const cv::Mat scaled = testing::Warp(texture, spread);
+  cv::Mat mask(texture.size(), CV_8U, cv::Scalar(0));
+  for (const Eigen::Vector2d& corner : {Apply(spread, a), Apply(spread, b)}) {
+    const cv::Point c(static_cast<int>(std::lround(corner.x())), static_cast<int>(std::lround(corner.y())));
+    cv::circle(mask, c, 14, cv::Scalar(255), cv::FILLED);
+  }
+  cv::Mat misled = texture.clone();
+  scaled.copyTo(misled, mask);
+  const auto scale_step = [&](double bound) {
+    BlockTrackerOptions o = GridOptions();
+    o.max_frame_stab_scale_step = bound;
+    BlockTracker tracker(o);
+    tracker.Start(texture, first);
+    double last = 1.0;
+    for (int k = 1; k < 4; ++k) {
+      const TrackStep step = tracker.Track(texture);
+      EXPECT_TRUE(step.success);
+      last = std::sqrt(std::abs(step.stabilized_from_image.leftCols<2>().determinant()));
+      EXPECT_NEAR(last, 1.0, 1e-3);  // a still frame is the first frame
+    }
+    const TrackStep step = tracker.Track(misled);
+    EXPECT_TRUE(step.success);
+    const double now = std::sqrt(std::abs(step.stabilized_from_image.leftCols<2>().determinant()));
+    return std::max(now / last, last / now) - 1.0;
+  };
+  const double bound = BlockTrackerOptions{}.max_frame_stab_scale_step;
+  const double bounded = scale_step(bound), unbounded = scale_step(0.0);
+  std::printf("stabilising scale's change in the misleading frame: %.2f %% bounded, %.2f %% not\n",
+              100 * bounded, 100 * unbounded);
+  EXPECT_LE(bounded, bound + 1e-9);
+  EXPECT_GT(unbounded, bound + 0.01);
 }
 
 TEST(SimilarityFromTwoPoints, InvertsAKnownSimilarity) {

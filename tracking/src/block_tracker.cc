@@ -107,6 +107,8 @@ void BlockTrackerOptions::Check() const {
                                     std::to_string(max_scale_change));
   Require(max_frame_scale_change > 0, "max_frame_scale_change must be > 0, got " +
                                           std::to_string(max_frame_scale_change));
+  Require(std::isfinite(max_frame_stab_scale_step) && max_frame_stab_scale_step >= 0,
+          "max_frame_stab_scale_step must be >= 0, got " + std::to_string(max_frame_stab_scale_step));
   Require(refit_bias.average_refits >= 1 && refit_bias.average_refits <= 1000,
           "refit_bias.average_refits must be in [1, 1000], got " +
               std::to_string(refit_bias.average_refits));
@@ -327,9 +329,26 @@ TrackStep BlockTracker::Track(
     worst_outside = std::max(worst_outside, r.outside);
     step.evaluations += r.evaluations;
   }
-  const Affine2d stab_from_image =
+  Affine2d stab_from_image =
       SimilarityFromTwoPoints(ref_now[0], ref_now[1], first_shape_[kReference[0]],
                               first_shape_[kReference[1]], options_.stabilize_scale);
+  if (options_.stabilize_scale && options_.max_frame_stab_scale_step > 0) {
+    // The inner eye corners are ~0.35 IOD apart, so a pixel's error in each is a 5-10 % error of
+    // the scale they give, and a blink moves them more (annotated slice frame 756: +20 %, which
+    // put the chin 0.5 IOD low in the stabilised frame and its block slid there). A face's size
+    // changes by far less from one frame to the next: the stabilising scale moves from the last
+    // frame's by at most this factor, about the corners' midpoint; the blocks take up the rest.
+    const double last = 1.0 / std::sqrt(std::abs(image_from_stab_.leftCols<2>().determinant()));
+    const double now = std::sqrt(std::abs(stab_from_image.leftCols<2>().determinant()));
+    const double step_max = 1.0 + options_.max_frame_stab_scale_step;
+    const double kept = last * std::clamp(now / last, 1.0 / step_max, step_max);
+    if (kept != now) {
+      const Eigen::Vector2d mid_now = 0.5 * (ref_now[0] + ref_now[1]);
+      const Eigen::Vector2d mid_first = 0.5 * (first_shape_[kReference[0]] + first_shape_[kReference[1]]);
+      stab_from_image.leftCols<2>() *= kept / now;
+      stab_from_image.col(2) = mid_first - stab_from_image.leftCols<2>() * mid_now;
+    }
+  }
   const Affine2d image_from_stab = landmarks::Inverse(stab_from_image);
   const double scale_now =
       (ref_now[0] - ref_now[1]).norm() / std::max(first_reference_distance_, 1e-9);

@@ -125,6 +125,9 @@ struct BlockTrackerOptions {
   // was not declared lost; the frame-to-frame change is 1-4 % median, 3-13 % p99 on the real
   // clips without cuts).
   double max_frame_scale_change = 0.25;
+  // Largest change of the stabilising scale from one frame to the next (ratio - 1); the two
+  // inner eye corners' distance says more (block_tracker.cc). 0: no bound.
+  double max_frame_stab_scale_step = 0.03;
   RefitBiasOptions refit_bias;
   void Check() const;  // throws expcap::Error naming the bad field
 };
