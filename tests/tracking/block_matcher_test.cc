@@ -150,6 +150,88 @@ TEST(MatchBlockNear, StaysWithinRadius) {
   EXPECT_NEAR((there.offset - d).norm(), 0.0, 1e-9);
 }
 
+// A lazily sampled window (LazyWindow) gives the tracker's matches bit for bit: the same
+// integer search, first-template search near it and sub-pixel refinement as on SamplePatch's
+// window, under rotated and scaled maps (the stabilised frame), with and without background
+// weights, and near the image border (sampled whole there). Inside the image it samples less.
+TEST(LazyWindow, SameMatchesAsTheWholeWindow) {
+  const cv::Mat img = testing::Texture(160, 140, 9, 2.0);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> angle(-0.4, 0.4), scale(0.8, 1.25), pos(25, 115),
+      shift(-3.5, 3.5);
+  int inside = 0, fewer = 0, border = 0;
+  for (int k = 0; k < 200; ++k) {
+    BlockMatchOptions o;
+    o.search = k % 3 == 0 ? 16 : 8;  // the eye corners' and the other points' range
+    o.cost = k % 5 == 4 ? MatchCost::kSsd : MatchCost::kZncc;
+    const double th = angle(rng), s = scale(rng);
+    Affine2d image_from_frame = IdentityAffine();
+    image_from_frame(0, 0) = s * std::cos(th);
+    image_from_frame(0, 1) = -s * std::sin(th);
+    image_from_frame(1, 0) = s * std::sin(th);
+    image_from_frame(1, 1) = s * std::cos(th);
+    // Frame point q maps to image centre + A (q - centre): the map's centre is the image's.
+    const Eigen::Vector2d centre(70, 80);
+    image_from_frame.col(2) = centre - image_from_frame.leftCols<2>() * centre;
+    const Eigen::Vector2d point(pos(rng), pos(rng)), d(shift(rng), shift(rng));
+    Patch templ, whole;
+    SamplePatch(img, PatchToImage(image_from_frame, point, o.block), o.block, &templ);
+    if (k % 2 == 1) {  // a contour block: half its samples masked out
+      templ.weight.assign(templ.px.size(), 1.f);
+      for (size_t i = 0; i < templ.weight.size(); i += 2) templ.weight[i] = 0.f;
+    }
+    const Affine2d map = PatchToImage(image_from_frame, point - d, o.window());
+    const double outside_whole = SamplePatch(img, map, o.window(), &whole);
+    LazyWindow lazy;
+    const double outside_lazy = lazy.Reset(img, map, o.window());
+    EXPECT_EQ(outside_lazy, outside_whole);
+    BlockMatchOptions integer = o;
+    integer.subpixel = Subpixel::kNone;
+    const Eigen::Vector2i start(k % 3 - 1, 0);
+    const MatchResult a = MatchBlock(templ, whole, integer, start);
+    const MatchResult b = MatchBlock(templ, lazy, integer, start);
+    EXPECT_EQ(a.offset, b.offset);
+    EXPECT_EQ(a.ncc, b.ncc);
+    EXPECT_EQ(a.cost, b.cost);
+    EXPECT_EQ(a.evaluations, b.evaluations);
+    const Eigen::Vector2i best(static_cast<int>(a.offset.x()), static_cast<int>(a.offset.y()));
+    const MatchResult an = MatchBlockNear(templ, whole, integer, best, 1);
+    const MatchResult bn = MatchBlockNear(templ, lazy, integer, best, 1);
+    EXPECT_EQ(an.offset, bn.offset);
+    EXPECT_EQ(an.ncc, bn.ncc);
+    RefineTerms terms;
+    terms.Compute(templ);
+    const Eigen::Vector2d ra = RefineOffset(templ, whole, o, best, &terms);
+    const Eigen::Vector2d rb = RefineOffset(templ, lazy, o, best, &terms);
+    EXPECT_EQ(ra, rb) << "case " << k;
+    LazyWindow fresh;  // the refinement alone samples what it reads
+    fresh.Reset(img, map, o.window());
+    EXPECT_EQ(RefineOffset(templ, fresh, o, best, &terms), ra) << "case " << k;
+    // Every sample computed equals SamplePatch's.
+    for (int v = 0; v < o.window(); ++v) {
+      for (int u = 0; u < o.window(); ++u) {
+        LazyWindow one;
+        one.Reset(img, map, o.window());
+        one.Need(u, v, 1, 1);
+        ASSERT_EQ(one.patch().at(u, v), whole.at(u, v)) << "case " << k << " (" << u << ", " << v << ")";
+        if (k % 20 != 0) break;  // every column of every row on some cases only
+      }
+    }
+    const int total = o.window() * o.window();
+    if (outside_whole == 0.0) {
+      ++inside;
+      if (lazy.sampled() < total * 3 / 4) ++fewer;
+    } else {
+      ++border;
+      EXPECT_EQ(lazy.sampled(), total);
+    }
+  }
+  EXPECT_GT(inside, 100);
+  EXPECT_GT(border, 5);      // the border path is exercised
+  EXPECT_GT(fewer, inside / 2);  // most inside windows are read in part only
+  std::printf("%d inside windows (%d sampled below 3/4), %d at the border\n", inside, fewer, border);
+}
+
 TEST(BlockMatchOptions, CheckRejectsBadValues) {
   BlockMatchOptions o;
   EXPECT_NO_THROW(o.Check());

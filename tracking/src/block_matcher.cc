@@ -39,6 +39,22 @@ std::optional<E> FromName(const std::pair<E, std::string_view> (&table)[N],
   return std::nullopt;
 }
 
+// Bilinear samples along one row of a patch wholly inside the image (every sample's 2x2
+// neighbourhood inside): n samples from image position (x, y), stepping (a, d) per sample;
+// (x, y) is left at the position after the last. SamplePatch and LazyWindow both sample with
+// this, so their samples are the same bit for bit.
+inline void SampleRunInside(const uint8_t* base, size_t step, double& x, double& y, double a,
+                            double d, int n, float* dst) {
+  for (int u = 0; u < n; ++u, x += a, y += d) {
+    const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+    const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+    const uint8_t* p = base + static_cast<size_t>(y0) * step + x0;
+    const float top = p[0] + fx * (p[1] - p[0]);
+    const float bot = p[step] + fx * (p[step + 1] - p[step]);
+    *dst++ = top + fy * (bot - top);
+  }
+}
+
 // Template statistics that every offset reuses: zero-mean copy and its norm (for ZNCC).
 struct TemplateStats {
   std::vector<float> zero_mean;  // (t - mean) * weight
@@ -76,8 +92,10 @@ class CostSurface {
   // a block allocates nothing once the buffers have grown (perf: the allocations were 2-4 % of a
   // tracking run). The template statistics are computed on the first cost evaluation only
   // (RefineOffset's least-squares path evaluates none).
-  CostSurface(const Patch& templ, const Patch& window, MatchCost cost)
-      : t_(templ), w_(window), cost_(cost), radius_((window.size - templ.size) / 2),
+  // `lazy`: the window's sampler when `window` is a LazyWindow's patch (each evaluation then
+  // samples what it reads first), else nullptr.
+  CostSurface(const Patch& templ, const Patch& window, MatchCost cost, LazyWindow* lazy = nullptr)
+      : t_(templ), w_(window), lazy_(lazy), cost_(cost), radius_((window.size - templ.size) / 2),
         side_(2 * radius_ + 1), buffers_(Acquire()), cache_(buffers_->cache), ncc_(buffers_->ncc),
         stats_(buffers_->stats) {
     cache_.assign(static_cast<size_t>(side_ * side_), std::numeric_limits<double>::quiet_NaN());
@@ -89,6 +107,7 @@ class CostSurface {
 
   int radius() const { return radius_; }
   int evaluations() const { return evaluations_; }
+  LazyWindow* lazy() const { return lazy_; }
   bool Inside(int dx, int dy) const {
     return std::abs(dx) <= radius_ && std::abs(dy) <= radius_;
   }
@@ -118,6 +137,7 @@ class CostSurface {
     }
     const int b = t_.size;
     const int x0 = radius_ + dx, y0 = radius_ + dy;
+    if (lazy_ != nullptr) lazy_->Need(x0, y0, b, b);
     const float* tp = t_.px.data();
     const bool weighted = !t_.weight.empty();
     const float* mp = weighted ? t_.weight.data() : nullptr;
@@ -208,6 +228,7 @@ class CostSurface {
 
   const Patch& t_;
   const Patch& w_;
+  LazyWindow* lazy_;
   MatchCost cost_;
   int radius_;
   int side_;
@@ -345,6 +366,7 @@ Eigen::Vector2d LeastSquaresRefine(const Patch& templ, const Patch& window, Cost
     const int ix = static_cast<int>(std::floor(x0)), iy = static_cast<int>(std::floor(y0));
     if (ix < 0 || iy < 0 || ix + b >= ws || iy + b >= ws) break;  // would leave the window
     const float fx = static_cast<float>(x0 - ix), fy = static_cast<float>(y0 - iy);
+    if (s.lazy() != nullptr) s.lazy()->Need(ix, iy, b + 1, b + 1);  // the bilinear reads
     Eigen::Vector4d jtr = Eigen::Vector4d::Zero();
     for (int v = 0; v < b; ++v) {
       const float* row0 = window.px.data() + static_cast<size_t>((iy + v) * ws + ix);
@@ -439,14 +461,8 @@ double SamplePatch(const cv::Mat& gray, const landmarks::Affine2d& image_from_pa
     // sampling of windows and templates was the largest part of a tracked frame).
     for (int v = 0; v < size; ++v) {
       double x = bb * v + c, y = e * v + f;
-      for (int u = 0; u < size; ++u, x += a, y += d) {
-        const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-        const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
-        const uint8_t* p = base + static_cast<size_t>(y0) * step + x0;
-        const float top = p[0] + fx * (p[1] - p[0]);
-        const float bot = p[step] + fx * (p[step + 1] - p[step]);
-        *dst++ = top + fy * (bot - top);
-      }
+      SampleRunInside(base, step, x, y, a, d, size, dst);
+      dst += size;
     }
     return 0.0;
   }
@@ -508,10 +524,13 @@ double Ncc(const Patch& a, const Patch& b) {
   return denom > 1e-6 ? sab / denom : 0.0;
 }
 
-MatchResult MatchBlock(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
-                       Eigen::Vector2i start, const Patch* templ_half, const Patch* window_half) {
+namespace {
+
+MatchResult MatchBlockIn(const Patch& templ, const Patch& window, LazyWindow* lazy,
+                         const BlockMatchOptions& options, Eigen::Vector2i start,
+                         const Patch* templ_half, const Patch* window_half) {
   CV_Assert(templ.size == options.block && window.size == options.window());
-  CostSurface surface(templ, window, options.cost);
+  CostSurface surface(templ, window, options.cost, lazy);
   const int r = surface.radius();
   Eigen::Vector2i best;
   int extra_evaluations = 0;
@@ -540,10 +559,11 @@ MatchResult MatchBlock(const Patch& templ, const Patch& window, const BlockMatch
   return result;
 }
 
-Eigen::Vector2d RefineOffset(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
-                             Eigen::Vector2i best, const RefineTerms* terms) {
+Eigen::Vector2d RefineOffsetIn(const Patch& templ, const Patch& window, LazyWindow* lazy,
+                               const BlockMatchOptions& options, Eigen::Vector2i best,
+                               const RefineTerms* terms) {
   CV_Assert(window.size >= templ.size && (window.size - templ.size) % 2 == 0);
-  CostSurface surface(templ, window, options.cost);
+  CostSurface surface(templ, window, options.cost, lazy);
   Eigen::Vector2d sub = Eigen::Vector2d::Zero();
   if (options.subpixel == Subpixel::kParabola) {
     sub = ParabolaRefine(surface, best);
@@ -553,15 +573,125 @@ Eigen::Vector2d RefineOffset(const Patch& templ, const Patch& window, const Bloc
   return Eigen::Vector2d(best.x(), best.y()) + sub;
 }
 
-MatchResult MatchBlockNear(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
-                           Eigen::Vector2i centre, int radius) {
+MatchResult MatchBlockNearIn(const Patch& templ, const Patch& window, LazyWindow* lazy,
+                             const BlockMatchOptions& options, Eigen::Vector2i centre, int radius) {
   CV_Assert(window.size >= templ.size && (window.size - templ.size) % 2 == 0 && radius >= 0);
-  CostSurface surface(templ, window, options.cost);
+  CostSurface surface(templ, window, options.cost, lazy);
   const int r = surface.radius();
   const Eigen::Vector2i c = centre.cwiseMax(-r).cwiseMin(r);
   const Eigen::Vector2i best = FullSearch(surface, (c.array() - radius).max(-r).matrix(),
                                           (c.array() + radius).min(r).matrix());
   return Finish(templ, window, options, surface, best);
+}
+
+}  // namespace
+
+MatchResult MatchBlock(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
+                       Eigen::Vector2i start, const Patch* templ_half, const Patch* window_half) {
+  return MatchBlockIn(templ, window, nullptr, options, start, templ_half, window_half);
+}
+
+MatchResult MatchBlock(const Patch& templ, LazyWindow& window, const BlockMatchOptions& options,
+                       Eigen::Vector2i start, const Patch* templ_half, const Patch* window_half) {
+  // The pyramid's fine search reads a band of the window only, but its coarse level is a
+  // separate window: kept simple, the whole window.
+  if (options.strategy == SearchStrategy::kPyramid) window.NeedAll();
+  return MatchBlockIn(templ, window.patch(), &window, options, start, templ_half, window_half);
+}
+
+Eigen::Vector2d RefineOffset(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
+                             Eigen::Vector2i best, const RefineTerms* terms) {
+  return RefineOffsetIn(templ, window, nullptr, options, best, terms);
+}
+
+Eigen::Vector2d RefineOffset(const Patch& templ, LazyWindow& window, const BlockMatchOptions& options,
+                             Eigen::Vector2i best, const RefineTerms* terms) {
+  return RefineOffsetIn(templ, window.patch(), &window, options, best, terms);
+}
+
+MatchResult MatchBlockNear(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
+                           Eigen::Vector2i centre, int radius) {
+  return MatchBlockNearIn(templ, window, nullptr, options, centre, radius);
+}
+
+MatchResult MatchBlockNear(const Patch& templ, LazyWindow& window, const BlockMatchOptions& options,
+                           Eigen::Vector2i centre, int radius) {
+  return MatchBlockNearIn(templ, window.patch(), &window, options, centre, radius);
+}
+
+double LazyWindow::Reset(const cv::Mat& gray, const landmarks::Affine2d& image_from_patch,
+                         int size) {
+  CV_Assert(gray.type() == CV_8UC1);
+  a_ = image_from_patch(0, 0);
+  b_ = image_from_patch(0, 1);
+  c_ = image_from_patch(0, 2);
+  d_ = image_from_patch(1, 0);
+  e_ = image_from_patch(1, 1);
+  f_ = image_from_patch(1, 2);
+  // SamplePatch's test for its no-clamping path.
+  const double max_x = gray.cols - 1, max_y = gray.rows - 1, s1 = size - 1;
+  bool inside = gray.cols > 1 && gray.rows > 1;
+  for (const auto& [u, v] : {std::pair{0.0, 0.0}, {s1, 0.0}, {0.0, s1}, {s1, s1}}) {
+    const double x = a_ * u + b_ * v + c_, y = d_ * u + e_ * v + f_;
+    if (!(x >= 0 && y >= 0 && x < max_x && y < max_y)) inside = false;
+  }
+  rows_.assign(static_cast<size_t>(std::max(size, 0)), Row{});
+  if (!inside) {
+    all_ = true;
+    for (Row& r : rows_) r.hi = size;
+    return SamplePatch(gray, image_from_patch, size, &patch_);
+  }
+  all_ = false;
+  patch_.size = size;
+  patch_.px.resize(static_cast<size_t>(size * size));
+  patch_.weight.clear();
+  base_ = gray.ptr<uint8_t>(0);
+  step_ = gray.step[0];
+  return 0.0;
+}
+
+void LazyWindow::Need(int x0, int y0, int w, int h) {
+  if (all_) return;
+  const int n = patch_.size;
+  const int xa = std::max(x0, 0), xb = std::min(x0 + w, n);
+  const int ya = std::max(y0, 0), yb = std::min(y0 + h, n);
+  if (xa >= xb) return;
+  for (int v = ya; v < yb; ++v) {
+    Row& r = rows_[static_cast<size_t>(v)];
+    if (r.lo <= xa && xb <= r.hi) continue;
+    float* row = patch_.px.data() + static_cast<size_t>(v) * n;
+    // A column's position is SamplePatch's: the row start, then `a` (and `d`) added once per
+    // column, so a position is reached by the same additions whatever was sampled before.
+    const auto start = [&](int u, double& x, double& y) {
+      x = b_ * v + c_;
+      y = e_ * v + f_;
+      for (int k = 0; k < u; ++k, x += a_, y += d_) {
+      }
+    };
+    if (r.lo >= r.hi) {  // nothing sampled in this row yet
+      double x, y;
+      start(xa, x, y);
+      SampleRunInside(base_, step_, x, y, a_, d_, xb - xa, row + xa);
+      r = Row{xa, xb, x, y};
+      continue;
+    }
+    if (xb > r.hi) {
+      SampleRunInside(base_, step_, r.x, r.y, a_, d_, xb - r.hi, row + r.hi);
+      r.hi = xb;
+    }
+    if (xa < r.lo) {
+      double x, y;
+      start(xa, x, y);
+      SampleRunInside(base_, step_, x, y, a_, d_, r.lo - xa, row + xa);
+      r.lo = xa;
+    }
+  }
+}
+
+int LazyWindow::sampled() const {
+  int n = 0;
+  for (const Row& r : rows_) n += r.hi - r.lo;
+  return n;
 }
 
 }  // namespace expcap::tracking

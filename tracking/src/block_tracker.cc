@@ -232,10 +232,12 @@ BlockTracker::PointMatch BlockTracker::MatchPoint(const cv::Mat& gray, PointStat
                                                   int search) {
   BlockMatchOptions m = options_.match;
   m.search = search;
-  thread_local Patch window, window_half;
+  // The window is sampled as the searches read it (about half of it: LazyWindow).
+  thread_local LazyWindow window;
+  thread_local Patch window_half;
   PointMatch out;
-  out.outside = SamplePatch(gray, PatchToImage(image_from_frame, centre_in_frame, m.window()),
-                            m.window(), &window);
+  out.outside = window.Reset(gray, PatchToImage(image_from_frame, centre_in_frame, m.window()),
+                             m.window());
   const bool pyramid = m.strategy == SearchStrategy::kPyramid;
   if (pyramid) {
     SamplePatch(gray, PatchToImage(image_from_frame, centre_in_frame, HalfWindow(m), 2.0),

@@ -64,6 +64,36 @@ struct Patch {
 double SamplePatch(const cv::Mat& gray, const landmarks::Affine2d& image_from_patch, int size,
                    Patch* out);
 
+// A search window sampled on demand (issue 7: the diamond search and the refinement read about
+// half of a window's samples). Each sample is computed the first time a match reads it, by the
+// same arithmetic as SamplePatch (the same recurrence along a row), so a match on it is bit for
+// bit the match on SamplePatch's window. A window not wholly inside the image is sampled at
+// once, as SamplePatch does. The image must outlive the window's use (until the next Reset).
+class LazyWindow {
+ public:
+  // As SamplePatch(gray, image_from_patch, size, &patch): returns the fraction of samples that
+  // fall outside the image; samples nothing yet when the window is inside.
+  double Reset(const cv::Mat& gray, const landmarks::Affine2d& image_from_patch, int size);
+  // Samples columns [x0, x0 + w) of rows [y0, y0 + h) (clipped to the window) not sampled yet.
+  void Need(int x0, int y0, int w, int h);
+  void NeedAll() { Need(0, 0, patch_.size, patch_.size); }
+  // The samples; those no Need() covered are unspecified.
+  const Patch& patch() const { return patch_; }
+  int sampled() const;  // samples computed since Reset (tests, benchmarks)
+
+ private:
+  struct Row {
+    int lo = 0, hi = 0;      // columns [lo, hi) are sampled
+    double x = 0, y = 0;     // the row's image position at column hi
+  };
+  Patch patch_;
+  std::vector<Row> rows_;
+  bool all_ = true;  // every sample is valid
+  const uint8_t* base_ = nullptr;
+  size_t step_ = 0;
+  double a_ = 0, b_ = 0, c_ = 0, d_ = 0, e_ = 0, f_ = 0;  // image_from_patch
+};
+
 // image_from_patch for a size x size patch centred on point `center` of a frame F with map
 // image_from_frame, at `step` frame pixels per sample (1 = full resolution, 2 = half).
 landmarks::Affine2d PatchToImage(const landmarks::Affine2d& image_from_frame,
@@ -85,10 +115,17 @@ MatchResult MatchBlock(const Patch& templ, const Patch& window, const BlockMatch
                        Eigen::Vector2i start = Eigen::Vector2i::Zero(),
                        const Patch* templ_half = nullptr, const Patch* window_half = nullptr);
 
+// MatchBlock on a lazily sampled window (the same result bit for bit; kPyramid samples it whole).
+MatchResult MatchBlock(const Patch& templ, LazyWindow& window, const BlockMatchOptions& options,
+                       Eigen::Vector2i start = Eigen::Vector2i::Zero(),
+                       const Patch* templ_half = nullptr, const Patch* window_half = nullptr);
+
 // Full search over the offsets within +-radius of `centre` (clipped to the window), then the
 // options' sub-pixel refinement; the window may have any size >= the template's (difference
 // even). Used to re-anchor a point to its first-frame template near another template's match.
 MatchResult MatchBlockNear(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
+                           Eigen::Vector2i centre, int radius);
+MatchResult MatchBlockNear(const Patch& templ, LazyWindow& window, const BlockMatchOptions& options,
                            Eigen::Vector2i centre, int radius);
 
 // The template's terms of the least-squares refinement (Subpixel::kLeastSquares): its weighted
@@ -105,6 +142,8 @@ struct RefineTerms {
 // an offset from the window centre; lets a caller search with kNone and refine only the winner.
 // `terms`: templ's RefineTerms when the caller keeps them (else computed here; the same result).
 Eigen::Vector2d RefineOffset(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
+                             Eigen::Vector2i best, const RefineTerms* terms = nullptr);
+Eigen::Vector2d RefineOffset(const Patch& templ, LazyWindow& window, const BlockMatchOptions& options,
                              Eigen::Vector2i best, const RefineTerms* terms = nullptr);
 
 // Sizes of the half-resolution template and window used by kPyramid.
