@@ -109,6 +109,49 @@ TEST(PointFusion, PoorConfidenceTrustsTheFitMore) {
   EXPECT_LT(moved_poor, 2.0);
 }
 
+// A per-point dead zone (given first points, track_video.h): a point with a zone of 0.03 IOD
+// takes only the part of the fit's disagreement beyond it, a point with none takes all of it,
+// each by the filter's gain (the same for both: same variances).
+TEST(PointFusion, PerPointDeadZoneShrinksOnlyItsPoints) {
+  PointFusionOptions o;
+  o.dead_zone_iod = 0.05;  // replaced by the per-point zones below
+  o.adapt_rate = 0.0;
+  PointFusion with_zones(o), without(o);
+  const Shape base = BaseShape();  // IOD 100 px
+  std::array<double, landmarks::kNumPoints> confidence;
+  confidence.fill(1.0);
+  for (PointFusion* f : {&with_zones, &without}) {
+    f->Reset(base);
+    f->Predict(base, confidence);
+  }
+  Shape fit = base;
+  for (auto& p : fit.points) p += Eigen::Vector2d(6.0, 0.0);  // 0.06 IOD off, every point
+  std::array<double, landmarks::kNumPoints> zones{};
+  zones.fill(0.0);
+  const int zoned = 3;
+  zones[zoned] = 0.03;
+  with_zones.Update(fit, &zones);
+  PointFusionOptions no_zone = o;
+  no_zone.dead_zone_iod = 0.0;
+  PointFusion reference(no_zone);
+  reference.Reset(base);
+  reference.Predict(base, confidence);
+  reference.Update(fit);
+  const double gain_step = reference.shape()[zoned].x() - base[zoned].x();  // gain x 6 px
+  ASSERT_GT(gain_step, 1.0);
+  for (int i = 0; i < landmarks::kNumPoints; ++i) {
+    const double moved = with_zones.shape()[i].x() - base[i].x();
+    if (i == zoned) {
+      EXPECT_NEAR(moved, gain_step * (6.0 - 3.0) / 6.0, 1e-9) << i;  // only the 3 px beyond the zone
+    } else {
+      EXPECT_NEAR(moved, reference.shape()[i].x() - base[i].x(), 1e-9) << i;
+    }
+  }
+  // Without per-point zones the options' zone (0.05 IOD) applies to every point.
+  without.Update(fit);
+  EXPECT_NEAR(without.shape()[zoned].x() - base[zoned].x(), gain_step * (6.0 - 5.0) / 6.0, 1e-9);
+}
+
 TEST(PointFusion, RejectsBadOptions) {
   PointFusionOptions o;
   o.fit_noise_iod = 0;

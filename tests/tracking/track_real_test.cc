@@ -8,8 +8,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -62,55 +64,50 @@ TEST(TrackReal, Cap13AgreesWithDlibPerFrame) {
 
 
 // The annotated dev slice (shared data: 1000 frames of a talking face with the recording's own
-// annotation of 12 points on every frame), tracked as `expcap track --init auto` does (luma
-// frames, dlib's predictor as the fit): the README's rule (each point's median offset to the
-// annotation removed, over the frame's true outer-eye-corner distance) and the frame-to-frame
-// jumps. Measured (session 7): mean 1.159 %, max 2.58 %; no point's motion from one frame to the
-// next differs from the annotation's by more than 0.054 IOD (dlib per frame: 0.052). Before the
-// stabilising scale was bounded frame to frame (BlockTrackerOptions::max_frame_stab_scale_step)
-// frame 756, a blink, put the chin 0.142 IOD off the annotation's motion (that frame 4.03 %).
-TEST(TrackReal, AnnotatedSliceIsAccurateAndDoesNotJump) {
-  EXPCAP_REQUIRE_SHARED_DATA("annotated/talking_dev.truth.csv");
-  const auto dir = expcap::testing::SharedDataDir() / "annotated";
-  // Truth: frame,x_I,y_I,... by expcap index.
+// annotation of 12 points on every frame): its truth (frame -> points, by expcap index `idx`).
+struct SliceTruth {
   std::vector<int> idx;
-  std::map<int, std::vector<Eigen::Vector2d>> truth;
-  {
-    std::ifstream in(dir / "talking_dev.truth.csv");
-    std::string line;
-    ASSERT_TRUE(std::getline(in, line));
-    std::stringstream header(line);
-    std::string cell;
-    std::getline(header, cell, ',');
-    while (std::getline(header, cell, ',')) {
-      if (cell.rfind("x_", 0) == 0) idx.push_back(std::stoi(cell.substr(2)));
-    }
-    while (std::getline(in, line)) {
-      std::stringstream row(line);
-      std::getline(row, cell, ',');
-      const int f = std::stoi(cell);
-      std::vector<Eigen::Vector2d> pts;
-      for (size_t k = 0; k < idx.size(); ++k) {
-        Eigen::Vector2d p;
-        std::getline(row, cell, ',');
-        p.x() = std::stod(cell);
-        std::getline(row, cell, ',');
-        p.y() = std::stod(cell);
-        pts.push_back(p);
-      }
-      truth[f] = pts;
-    }
-  }
-  ASSERT_EQ(idx.size(), 12u);
-  ASSERT_EQ(truth.size(), 1000u);
-  const auto at = [&](int i) { return static_cast<size_t>(std::find(idx.begin(), idx.end(), i) - idx.begin()); };
+  std::map<int, std::vector<Eigen::Vector2d>> points;
+};
 
-  FaceLandmarkDetector detector;
+SliceTruth ReadSliceTruth(const std::filesystem::path& csv) {
+  SliceTruth t;
+  std::ifstream in(csv);
+  std::string line;
+  if (!std::getline(in, line)) return t;
+  std::stringstream header(line);
+  std::string cell;
+  std::getline(header, cell, ',');
+  while (std::getline(header, cell, ',')) {
+    if (cell.rfind("x_", 0) == 0) t.idx.push_back(std::stoi(cell.substr(2)));
+  }
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    std::getline(row, cell, ',');
+    const int f = std::stoi(cell);
+    std::vector<Eigen::Vector2d> pts;
+    for (size_t k = 0; k < t.idx.size(); ++k) {
+      Eigen::Vector2d p;
+      std::getline(row, cell, ',');
+      p.x() = std::stod(cell);
+      std::getline(row, cell, ',');
+      p.y() = std::stod(cell);
+      pts.push_back(p);
+    }
+    t.points[f] = pts;
+  }
+  return t;
+}
+
+// The slice tracked as `expcap track` does (luma frames, dlib's predictor as the fit): --init auto
+// (`first` empty) or from given first-frame points.
+landmarks::ShapeSequence TrackSlice(const std::filesystem::path& video, FaceLandmarkDetector& detector,
+                                    const std::optional<landmarks::Shape>& first) {
   capture::VideoReaderOptions vo;
   vo.gray = true;  // as expcap track reads it
-  auto source = capture::VideoReader::Open(dir / "talking_dev.webm", vo);
-  const landmarks::ShapeSequence track = TrackVideo(
-      *source, std::nullopt,
+  auto source = capture::VideoReader::Open(video, vo);
+  return TrackVideo(
+      *source, first,
       [&](const cv::Mat& image) -> std::optional<landmarks::Shape> {
         const auto d = detector.DetectLargest(image);
         if (!d) return std::nullopt;
@@ -120,15 +117,25 @@ TEST(TrackReal, AnnotatedSliceIsAccurateAndDoesNotJump) {
       [&](const cv::Mat& image, const landmarks::Shape& current) -> std::optional<landmarks::Shape> {
         return detector.Refit(image, DlibBoxFromShape(current)).shape_in_image;
       });
-  ASSERT_EQ(track.frames.size(), 1000u);
-  for (const auto& r : track.frames) ASSERT_TRUE(r.success) << "frame " << r.frame_index;
+}
 
+// The README's rule: each point's median offset (track - truth, per coordinate) removed, the
+// mean distance over the 12 points / the frame's true outer-eye-corner distance. Returns the mean
+// over the frames; `worst` / `worst_frame` the worst frame; `worst_jump` (IOD), `jump_frame`,
+// `jump_point` the largest difference between a point's frame-to-frame motion and the truth's.
+struct SliceScore {
+  double mean = 0.0, worst = 0.0, worst_jump = 0.0;
+  int worst_frame = -1, jump_frame = -1, jump_point = -1;
+};
+
+SliceScore ScoreSlice(const SliceTruth& truth, const landmarks::ShapeSequence& track) {
+  const auto& idx = truth.idx;
+  const auto at = [&](int i) { return static_cast<size_t>(std::find(idx.begin(), idx.end(), i) - idx.begin()); };
   const auto tracked = [&](int f, size_t k) { return track.frames[static_cast<size_t>(f)].shape[idx[k]]; };
-  // Each point's median offset (track - truth), per coordinate.
   std::vector<Eigen::Vector2d> offset(idx.size());
   for (size_t k = 0; k < idx.size(); ++k) {
     std::vector<double> dx, dy;
-    for (const auto& [f, pts] : truth) {
+    for (const auto& [f, pts] : truth.points) {
       dx.push_back(tracked(f, k).x() - pts[k].x());
       dy.push_back(tracked(f, k).y() - pts[k].y());
     }
@@ -138,28 +145,76 @@ TEST(TrackReal, AnnotatedSliceIsAccurateAndDoesNotJump) {
     };
     offset[k] = Eigen::Vector2d(median(dx), median(dy));
   }
-  double sum = 0.0, worst = 0.0, worst_jump = 0.0;
-  int worst_frame = -1, jump_frame = -1, jump_point = -1;
-  for (const auto& [f, pts] : truth) {
+  SliceScore s;
+  double sum = 0.0;
+  for (const auto& [f, pts] : truth.points) {
     const double iod = (pts[at(35)] - pts[at(44)]).norm();
     double e = 0.0;
     for (size_t k = 0; k < idx.size(); ++k) e += (tracked(f, k) - offset[k] - pts[k]).norm();
     e /= static_cast<double>(idx.size()) * iod;
     sum += e;
-    if (e > worst) worst = e, worst_frame = f;
-    if (f == 0 || !truth.count(f - 1)) continue;
+    if (e > s.worst) s.worst = e, s.worst_frame = f;
+    if (f == 0 || !truth.points.count(f - 1)) continue;
+    const auto& before = truth.points.at(f - 1);
     for (size_t k = 0; k < idx.size(); ++k) {
-      const double jump = ((tracked(f, k) - tracked(f - 1, k)) - (pts[k] - truth[f - 1][k])).norm() / iod;
-      if (jump > worst_jump) worst_jump = jump, jump_frame = f, jump_point = idx[k];
+      const double jump = ((tracked(f, k) - tracked(f - 1, k)) - (pts[k] - before[k])).norm() / iod;
+      if (jump > s.worst_jump) s.worst_jump = jump, s.jump_frame = f, s.jump_point = idx[k];
     }
   }
-  const double mean = sum / static_cast<double>(truth.size());
+  s.mean = sum / static_cast<double>(truth.points.size());
+  return s;
+}
+
+// --init auto, scored. Measured (session 7): mean 1.159 %, max 2.58 %; no point's motion from one
+// frame to the next differs from the annotation's by more than 0.054 IOD (dlib per frame: 0.052).
+// Before the stabilising scale was bounded frame to frame
+// (BlockTrackerOptions::max_frame_stab_scale_step) frame 756, a blink, put the chin 0.142 IOD off
+// the annotation's motion (that frame 4.03 %).
+TEST(TrackReal, AnnotatedSliceIsAccurateAndDoesNotJump) {
+  EXPCAP_REQUIRE_SHARED_DATA("annotated/talking_dev.truth.csv");
+  const auto dir = expcap::testing::SharedDataDir() / "annotated";
+  const SliceTruth truth = ReadSliceTruth(dir / "talking_dev.truth.csv");
+  ASSERT_EQ(truth.idx.size(), 12u);
+  ASSERT_EQ(truth.points.size(), 1000u);
+  FaceLandmarkDetector detector;
+  const landmarks::ShapeSequence track = TrackSlice(dir / "talking_dev.webm", detector, std::nullopt);
+  ASSERT_EQ(track.frames.size(), 1000u);
+  for (const auto& r : track.frames) ASSERT_TRUE(r.success) << "frame " << r.frame_index;
+  const SliceScore s = ScoreSlice(truth, track);
   std::printf("annotated slice: mean %.3f %%, max %.2f %% (frame %d); largest jump against the "
               "annotation's motion %.3f IOD (frame %d, point %d)\n",
-              100 * mean, 100 * worst, worst_frame, worst_jump, jump_frame, jump_point);
-  EXPECT_LT(mean, 0.0120);        // dlib per frame: 1.32 %
-  EXPECT_LT(worst, 0.035);        // no frame near the 10 %
-  EXPECT_LT(worst_jump, 0.08);    // dlib per frame: 0.052
+              100 * s.mean, 100 * s.worst, s.worst_frame, s.worst_jump, s.jump_frame, s.jump_point);
+  EXPECT_LT(s.mean, 0.0120);        // dlib per frame: 1.32 %
+  EXPECT_LT(s.worst, 0.035);        // no frame near the 10 %
+  EXPECT_LT(s.worst_jump, 0.08);    // dlib per frame: 0.052
+}
+
+// Given first points on a real face: the slice started from the detector's first-frame points
+// given as the first shape (the path of `expcap track --init FILE`: an offset fit -> track kept
+// per point, and the fusion's dead zone). The dead zone applies only where the point's first-frame
+// template still matches it (TrackVideoOptions::given_points_dead_zone_iod): 1.418 % (1.588 %
+// with the dead zone on every point, session 6; --init auto 1.159 %).
+TEST(TrackReal, AnnotatedSliceFromGivenPointsKeepsTheDeadZoneToMatchingPoints) {
+  EXPCAP_REQUIRE_SHARED_DATA("annotated/talking_dev.truth.csv");
+  const auto dir = expcap::testing::SharedDataDir() / "annotated";
+  const SliceTruth truth = ReadSliceTruth(dir / "talking_dev.truth.csv");
+  ASSERT_EQ(truth.points.size(), 1000u);
+  FaceLandmarkDetector detector;
+  capture::VideoReaderOptions vo;
+  vo.gray = true;
+  auto first_frames = capture::VideoReader::Open(dir / "talking_dev.webm", vo);
+  capture::Frame frame0;
+  ASSERT_TRUE(first_frames->Read(&frame0));
+  const auto d = detector.DetectLargest(capture::Pixels(frame0));
+  ASSERT_TRUE(d.has_value());
+  const landmarks::ShapeSequence track = TrackSlice(dir / "talking_dev.webm", detector, d->shape_in_image);
+  ASSERT_EQ(track.frames.size(), 1000u);
+  for (const auto& r : track.frames) ASSERT_TRUE(r.success) << "frame " << r.frame_index;
+  const SliceScore s = ScoreSlice(truth, track);
+  std::printf("annotated slice from given points: mean %.3f %%, max %.2f %% (frame %d)\n", 100 * s.mean,
+              100 * s.worst, s.worst_frame);
+  EXPECT_LT(s.mean, 0.0150);
+  EXPECT_LT(s.worst, 0.05);
 }
 
 }  // namespace

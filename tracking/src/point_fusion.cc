@@ -71,7 +71,8 @@ void PointFusion::Predict(const landmarks::Shape& tracked_in_image,
   }
 }
 
-void PointFusion::Update(const landmarks::Shape& fit_in_image) {
+void PointFusion::Update(const landmarks::Shape& fit_in_image,
+                         const std::array<double, landmarks::kNumPoints>* dead_zone_iod) {
   const double iod = Iod();
   for (int i = 0; i < landmarks::kNumPoints; ++i) {
     const Eigen::Vector2d& z = fit_in_image[i];
@@ -79,7 +80,7 @@ void PointFusion::Update(const landmarks::Shape& fit_in_image) {
     const size_t k = static_cast<size_t>(i);
     const double sr = (OnJaw(i) ? options_.fit_noise_jaw_iod : options_.fit_noise_iod) * iod;
     Eigen::Vector2d innovation = z - shape_[i];
-    const double dead = options_.dead_zone_iod * iod;
+    const double dead = (dead_zone_iod ? (*dead_zone_iod)[k] : options_.dead_zone_iod) * iod;
     if (dead > 0) {
       const double len = innovation.norm();
       innovation *= len > dead ? 1.0 - dead / len : 0.0;

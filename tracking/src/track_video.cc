@@ -1,5 +1,6 @@
 #include "expcap/tracking/track_video.h"
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -346,7 +347,19 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
           fit_now();
         }
         if (target) {
-          fusion.Update(*target);
+          if (first_shape_in_image) {
+            // Given points: the dead zone only where the point still looks as it did when it
+            // was given (TrackVideoOptions::given_points_dead_zone_iod).
+            std::array<double, landmarks::kNumPoints> dead_zone{};
+            for (size_t k = 0; k < dead_zone.size(); ++k) {
+              dead_zone[k] = tracker.last_first_ncc()[k] >= tracker_options.refit_bias.follow_min_ncc
+                                 ? options.given_points_dead_zone_iod
+                                 : 0.0;
+            }
+            fusion.Update(*target, &dead_zone);
+          } else {
+            fusion.Update(*target);
+          }
           tracker.SetShape(image, fusion.shape());
           step.shape_in_image = tracker.last_shape_in_image();
         }

@@ -189,6 +189,9 @@ class BlockTracker {
   // The last successful shape (image pixels); NaN before Start().
   const landmarks::Shape& last_shape_in_image() const { return last_shape_; }
   const BlockTrackerOptions& options() const { return options_; }
+  // Per point, the NCC of its first-frame template near the last successful frame's match
+  // (TrackVideoOptions::given_points_dead_zone_iod).
+  const std::array<double, landmarks::kNumPoints>& last_first_ncc() const { return last_first_ncc_; }
 
  private:
   struct PointState {

@@ -65,8 +65,10 @@ class PointFusion {
   // The block tracker's result for the new frame and its per-point confidences (0..1).
   void Predict(const landmarks::Shape& tracked_in_image,
                const std::array<double, landmarks::kNumPoints>& confidence);
-  // A fit of the same frame; non-finite points are skipped.
-  void Update(const landmarks::Shape& fit_in_image);
+  // A fit of the same frame; non-finite points are skipped. `dead_zone_iod`, when given, is each
+  // point's dead zone (IOD units) in place of options().dead_zone_iod.
+  void Update(const landmarks::Shape& fit_in_image,
+              const std::array<double, landmarks::kNumPoints>* dead_zone_iod = nullptr);
   const landmarks::Shape& shape() const { return shape_; }
   // Standard deviation of point i (pixels).
   double sigma_px(int i) const;

@@ -43,6 +43,14 @@ struct TrackVideoOptions {
   // 0.03 / 0.05 IOD: generated clips 2.33 / 2.58 / 2.69 / 2.91 %, the annotated slice from
   // dlib's first-frame points 1.60 / 1.64 / 1.76 / 2.07 %, in-memory TrackSynthetic worst frame
   // 6.19 / 3.83 / 7.02 / 5.05 % (its bound is 5 %: the worst frame is chaotic in the options).
+  // Session 7: the dead zone applies only to the points whose first-frame template matches them
+  // with NCC >= RefitBiasOptions::follow_min_ncc on the frame (the point looks as it did when it
+  // was given, so a disagreement within the zone is the fit's error); elsewhere the block is not
+  // known good and the fit corrects it fully. The annotated slice from dlib's first-frame points
+  // 1.588 -> 1.418 %; the 7 real clips in the same path closer to dlib per frame on all 7 (e.g.
+  // lp_d3 2.53 -> 1.89 %), no new frame > 10 %; but the generated clips 2.26 -> 2.33 % and
+  // TrackSynthetic 0.463 -> 0.580 % mean (their texture moves rigidly with each point, so their
+  // blocks are better than real skin's; tracking/README.md).
   double given_points_dead_zone_iod = 0.025;
   // Contour check on every tracked frame (landmarks/shape_checks.h): crossings shallower than
   // this (IOD units; about how far one point must move to undo it) are not folds. 0.02 IOD is
