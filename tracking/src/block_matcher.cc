@@ -368,18 +368,24 @@ Eigen::Vector2d LeastSquaresRefine(const Patch& templ, const Patch& window, Cost
     const float fx = static_cast<float>(x0 - ix), fy = static_cast<float>(y0 - iy);
     if (s.lazy() != nullptr) s.lazy()->Need(ix, iy, b + 1, b + 1);  // the bilinear reads
     Eigen::Vector4d jtr = Eigen::Vector4d::Zero();
+    const float g = static_cast<float>(gain), o = static_cast<float>(bias);
+    thread_local std::vector<float> res;  // one row's residuals
+    res.resize(static_cast<size_t>(b));
     for (int v = 0; v < b; ++v) {
       const float* row0 = window.px.data() + static_cast<size_t>((iy + v) * ws + ix);
       const float* row1 = row0 + ws;
-      Eigen::Vector4f acc = Eigen::Vector4f::Zero();
+      const float* t = templ.px.data() + static_cast<size_t>(v * b);
+      // The residuals first (sample by sample: a loop the compiler vectorises), then their sum
+      // in the same order as before: the same floats.
+      float* r = res.data();
       for (int u = 0; u < b; ++u) {
         const float top = row0[u] + fx * (row0[u + 1] - row0[u]);
         const float bot = row1[u] + fx * (row1[u + 1] - row1[u]);
         const float w = top + fy * (bot - top);
-        const float res = w - static_cast<float>(gain) * templ.px[static_cast<size_t>(v * b + u)] -
-                          static_cast<float>(bias);
-        acc += jac[static_cast<size_t>(v * b + u)] * res;
+        r[u] = w - g * t[u] - o;
       }
+      Eigen::Vector4f acc = Eigen::Vector4f::Zero();
+      for (int u = 0; u < b; ++u) acc += jac[static_cast<size_t>(v * b + u)] * r[u];
       jtr += acc.cast<double>();
     }
     const Eigen::Vector4d step = solver.solve(-jtr);

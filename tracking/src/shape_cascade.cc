@@ -164,6 +164,23 @@ dlib::rectangle ToDlib(const cv::Rect& r) {
   return dlib::rectangle(r.x, r.y, r.x + r.width - 1, r.y + r.height - 1);
 }
 
+// dlib::impl::unnormalizing_tform(rect): the affine map of the unit square onto the face box,
+// which dlib finds as a least-squares fit through an SVD (LAPACK; LAPACK and ATLAS were 3.1 % of
+// a one-thread track, 2.5 % with this, issue 7). It depends on the box alone, and a fit calls it
+// twice (and consecutive fits often have the same whole-pixel box): the last box's map is kept
+// per thread, so the map is dlib's own.
+dlib::point_transform_affine UnnormalizingTform(const dlib::rectangle& rect) {
+  thread_local bool have = false;
+  thread_local dlib::rectangle last;
+  thread_local dlib::point_transform_affine tform;
+  if (!have || rect != last) {
+    tform = dlib::impl::unnormalizing_tform(rect);
+    last = rect;
+    have = true;
+  }
+  return tform;
+}
+
 std::vector<dlib::vector<float, 2>> AsPoints(const std::vector<float>& flat) {
   std::vector<dlib::vector<float, 2>> out(flat.size() / 2);
   for (size_t i = 0; i < out.size(); ++i) out[i] = dlib::vector<float, 2>(flat[2 * i], flat[2 * i + 1]);
@@ -682,7 +699,7 @@ std::vector<Eigen::Vector2d> ShapeCascade::Fit(const cv::Mat& image, const cv::R
   Require(box.width > 0 && box.height > 0, "shape cascade: empty box");
   std::vector<float> shape = mean_;
   RunLevels(image, box, shape);
-  const dlib::point_transform_affine to_img = dlib::impl::unnormalizing_tform(ToDlib(box));
+  const dlib::point_transform_affine to_img = UnnormalizingTform(ToDlib(box));
   std::vector<Eigen::Vector2d> out(static_cast<size_t>(num_parts_));
   for (int i = 0; i < num_parts_; ++i) {
     const dlib::vector<double, 2> p = to_img(dlib::vector<float, 2>(shape[2 * i], shape[2 * i + 1]));
@@ -694,7 +711,7 @@ std::vector<Eigen::Vector2d> ShapeCascade::Fit(const cv::Mat& image, const cv::R
 void ShapeCascade::RunLevels(const cv::Mat& image, const cv::Rect& box,
                              std::vector<float>& shape) const {
   const dlib::rectangle rect = ToDlib(box);
-  const dlib::point_transform_affine to_img = dlib::impl::unnormalizing_tform(rect);
+  const dlib::point_transform_affine to_img = UnnormalizingTform(rect);
   const std::vector<dlib::vector<float, 2>> mean_points = AsPoints(mean_);
   const size_t dims = mean_.size();
   const bool bgr = image.type() == CV_8UC3;
