@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <thread>
 #include <vector>
 
 #include "expcap/base/error.h"
@@ -90,7 +91,9 @@ TEST(TrackSynthetic, AllExpressionsSeveralPeopleUnderOnePercent) {
 }
 
 // The fit on the second thread (TrackVideoOptions::threads = 2, the default) gives the very track
-// of one thread: the same records, bit for bit, and the same statistics.
+// of one thread: the same records, bit for bit, and the same statistics. The observer, which gets
+// each record while the next frame is tracked, gets every frame once, in order, on the calling
+// thread, with that frame's own pixels.
 TEST(TrackSynthetic, TwoThreadsTrackEqualsOneThread) {
   FaceLandmarkDetector detector;
   const samples::ClipGenerator gen(samples::MakePerson(1, 1001, 80.0),
@@ -105,8 +108,19 @@ TEST(TrackSynthetic, TwoThreadsTrackEqualsOneThread) {
     TrackVideoOptions options;
     options.threads = threads;
     testing::GeneratorSource source(gen);
-    tracks.push_back(TrackVideo(source, gen.TruthInImage(0), {}, options, {}, {},
+    int64_t next = 0;
+    const auto caller = std::this_thread::get_id();
+    const FrameObserver observe = [&](const capture::Frame& frame,
+                                      const landmarks::FrameRecord& record) {
+      EXPECT_EQ(record.frame_index, next++);
+      EXPECT_EQ(frame.index, record.frame_index);
+      EXPECT_EQ(std::this_thread::get_id(), caller);
+      EXPECT_EQ(cv::norm(frame.bgr, gen.RenderFrame(static_cast<int>(frame.index)), cv::NORM_INF), 0.0)
+          << "frame " << frame.index;
+    };
+    tracks.push_back(TrackVideo(source, gen.TruthInImage(0), {}, options, observe, {},
                                 &stats[static_cast<size_t>(threads - 1)], refit));
+    EXPECT_EQ(next, static_cast<int64_t>(tracks.back().frames.size()));
   }
   ASSERT_EQ(tracks[0].frames.size(), tracks[1].frames.size());
   EXPECT_GT(stats[1].refits, 50);

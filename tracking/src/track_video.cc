@@ -222,13 +222,35 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
     first_step.success = false;
     first_step.confidence = 0.0;
   }
-  observer(frame, RecordOf(frame, first_step));
+  // Each frame's record goes to the observer while the next frame is tracked: with two lanes, on
+  // the blocks' lane after its matching, where it would otherwise wait for the fit's lane (issue
+  // 7). In frame order; the frame is moved in, so a source that reuses its buffers cannot
+  // overwrite it first; the last record is flushed after the loop.
+  struct Pending {
+    capture::Frame frame;
+    landmarks::FrameRecord record;
+    int64_t frames_done = 0;
+    bool set = false;
+  } pending;
+  const auto flush = [&] {
+    if (!pending.set) return;
+    pending.set = false;
+    observer(pending.frame, pending.record);
+    ReportProgress(progress, pending.frames_done, total);
+  };
+  const auto defer = [&](capture::Frame&& f, landmarks::FrameRecord&& record) {
+    flush();
+    pending.record = std::move(record);
+    pending.frame = std::move(f);
+    pending.frames_done = stats.frames;
+    pending.set = true;
+  };
   if (first_step.success) {
     ++stats.tracked;
   } else {
     ++stats.lost;
   }
-  ReportProgress(progress, 1, total);
+  defer(std::move(frame), RecordOf(frame, first_step));
 
   int64_t lost_for = 0;  // consecutive lost frames
   while ((options.max_frames < 0 || stats.frames < options.max_frames) && source.Read(&frame)) {
@@ -287,6 +309,7 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
         lanes->Run([&](int lane) {
           if (lane == 0) {
             track_now();
+            flush();  // the last frame's record, while the fit's lane finishes
           } else {
             early_fit_now();
             tracker.HelpMatch();
@@ -422,9 +445,9 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
     } else {
       ++stats.lost;
     }
-    observer(frame, RecordOf(frame, step));
-    ReportProgress(progress, stats.frames, total);
+    defer(std::move(frame), RecordOf(frame, step));
   }
+  flush();
   return stats;
 }
 

@@ -117,8 +117,10 @@ using FrameObserver =
 landmarks::SequenceMetadata TrackMetadata(const capture::SourceInfo& info);
 
 // Tracks `source` as TrackVideo does, but keeps nothing per frame: every record goes to `observer`
-// (required; e.g. streaming writers, landmarks/formats.h) in frame order as soon as it is made, so
-// memory stays flat with video length. An exception from `observer` stops tracking and propagates.
+// (required; e.g. streaming writers, landmarks/formats.h) in frame order, so memory stays flat
+// with video length. A frame's record is handed over while the next frame is tracked (with
+// threads = 2 while the Refitter runs on the other lane; the last one before returning), always on
+// the calling thread. An exception from `observer` stops tracking and propagates.
 TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
                                     const std::optional<landmarks::Shape>& first_shape_in_image,
                                     const Redetector& redetect, const TrackVideoOptions& options,
