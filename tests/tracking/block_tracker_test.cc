@@ -86,13 +86,20 @@ TEST(BlockTracker, HelpFromAnotherThreadGivesTheSameTrack) {
     const cv::Mat frame = testing::Warp(texture, MotionAt(k, centre));
     const TrackStep a = alone.Track(frame);
     TrackStep b;
-    std::atomic<bool> stabilised{false};
+    std::atomic<bool> stabilised{false}, helper_done{false};
+    // On odd frames the blocks' lane waits in on_stabilised until the helper is done, so the
+    // helper matches every point whatever the scheduler does; on even frames the two race.
+    const bool helper_first = k % 2 == 1;
     lanes.Run([&](int lane) {
       if (lane == 0) {
-        b = helped.Track(frame, [&](const Shape&) { stabilised.store(true); });
+        b = helped.Track(frame, [&](const Shape&) {
+          stabilised.store(true);
+          while (helper_first && !helper_done.load()) std::this_thread::yield();
+        });
       } else {
         while (!stabilised.load()) std::this_thread::yield();
         helped_points += helped.HelpMatch();
+        helper_done.store(true);
       }
     });
     ASSERT_TRUE(a.success && b.success) << "frame " << k;
@@ -102,7 +109,7 @@ TEST(BlockTracker, HelpFromAnotherThreadGivesTheSameTrack) {
     }
     EXPECT_EQ(a.confidence, b.confidence);
   }
-  EXPECT_GT(helped_points, 0);
+  EXPECT_GE(helped_points, 20 * (landmarks::kNumPoints - 2));  // the odd frames' points at least
   // Outside a Track there is nothing to help with.
   EXPECT_EQ(helped.HelpMatch(), 0);
 }
