@@ -144,6 +144,7 @@ BlockTracker::BlockTracker(const BlockTrackerOptions& options) : options_(option
 
 cv::Mat BlockTracker::ToGray(const cv::Mat& frame, bool face_region_only) {
   Require(!frame.empty(), "tracker: empty frame");
+  gray_valid_ = cv::Rect(0, 0, frame.cols, frame.rows);  // the whole frame, but for a face region
   if (frame.type() == CV_8UC1) return frame;
   Require(frame.type() == CV_8UC3, "tracker: frames must be 8-bit BGR or gray");
   if (!face_region_only || gray_.size() != frame.size() || !last_shape_.AllFinite()) {
@@ -171,6 +172,7 @@ cv::Mat BlockTracker::ToGray(const cv::Mat& frame, bool face_region_only) {
     cv::Mat dst = gray_(roi);
     cv::cvtColor(frame(roi), dst, cv::COLOR_BGR2GRAY);
   }
+  gray_valid_ = roi;
   return gray_;
 }
 
@@ -194,6 +196,7 @@ void BlockTracker::Start(const cv::Mat& frame, const landmarks::Shape& shape_in_
               std::to_string(first_reference_distance_) + " px apart; they must be distinct");
   first_shape_ = shape_in_image;
   last_shape_ = shape_in_image;
+  templates_deferred_ = false;
   image_from_stab_ = landmarks::IdentityAffine();
   points_.assign(kNumPoints, PointState{});
   const BlockMatchOptions& m = options_.match;
@@ -270,6 +273,7 @@ bool BlockTracker::MatchNextPoint() {
   if (!IsReference(i)) {
     try {
       PointState& p = points_[static_cast<size_t>(i)];
+      SamplePending(p);
       s.results[static_cast<size_t>(i)] =
           MatchPoint(*s.gray, p, *s.image_from_stab, p.in_stab, options_.match.search);
     } catch (...) {
@@ -291,13 +295,98 @@ int BlockTracker::HelpMatch() {
 void BlockTracker::UpdateTemplates(const cv::Mat& gray, const Affine2d& image_from_stab) {
   const BlockMatchOptions& m = options_.match;
   const bool pyramid = m.strategy == SearchStrategy::kPyramid;
+  templates_deferred_ = false;
   for (PointState& p : points_) {
+    p.prev_pending = false;
     SamplePatch(gray, PatchToImage(image_from_stab, p.in_stab, m.block), m.block, &p.prev);
     if (pyramid) {
       SamplePatch(gray, PatchToImage(image_from_stab, p.in_stab, HalfBlock(m), 2.0), HalfBlock(m),
                   &p.prev_half);
     }
   }
+}
+
+namespace {
+
+// Whether every sample SamplePatch takes through `image_from_patch` (size x size) and its 2x2
+// neighbourhood lies inside `roi` (and the image: SamplePatch's no-clamping case).
+bool PatchInside(const Affine2d& image_from_patch, int size, const cv::Rect& roi) {
+  const double s1 = size - 1;
+  for (const auto& [u, v] : {std::pair{0.0, 0.0}, {s1, 0.0}, {0.0, s1}, {s1, s1}}) {
+    const double x = image_from_patch(0, 0) * u + image_from_patch(0, 1) * v + image_from_patch(0, 2);
+    const double y = image_from_patch(1, 0) * u + image_from_patch(1, 1) * v + image_from_patch(1, 2);
+    if (!(x >= roi.x && y >= roi.y && x + 2 < roi.x + roi.width && y + 2 < roi.y + roi.height)) {
+      return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+bool BlockTracker::DeferTemplate(PointState& p) {
+  const BlockMatchOptions& m = options_.match;
+  if (!templates_deferred_ ||
+      !PatchInside(PatchToImage(template_map_, p.in_stab, m.block), m.block, template_roi_) ||
+      (m.strategy == SearchStrategy::kPyramid &&
+       !PatchInside(PatchToImage(template_map_, p.in_stab, HalfBlock(m), 2.0), HalfBlock(m),
+                    template_roi_))) {
+    return false;
+  }
+  p.prev_pending = true;
+  p.prev_centre = p.in_stab;
+  return true;
+}
+
+void BlockTracker::DeferTemplates(const cv::Mat& gray) {
+  const BlockMatchOptions& m = options_.match;
+  // The points' blocks (a half block at step 2 reaches as far) with room for SetShape's moves.
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const PointState& p : points_) {
+    const Eigen::Vector2d q = landmarks::Apply(image_from_stab_, p.in_stab);
+    x0 = std::min(x0, q.x());
+    y0 = std::min(y0, q.y());
+    x1 = std::max(x1, q.x());
+    y1 = std::max(y1, q.y());
+  }
+  const double scale = std::sqrt(std::abs(image_from_stab_.leftCols<2>().determinant()));
+  const double margin = std::max(scale, 1.0) * 2.0 * (m.block + 2);
+  templates_deferred_ = false;
+  if (std::isfinite(x0) && std::isfinite(x1) && std::isfinite(y0) && std::isfinite(y1)) {
+    template_roi_ =
+        cv::Rect(cv::Point(static_cast<int>(std::max(x0 - margin, -1.0)),
+                           static_cast<int>(std::max(y0 - margin, -1.0))),
+                 cv::Point(static_cast<int>(std::min(x1 + margin, 1e6)) + 1,
+                           static_cast<int>(std::min(y1 + margin, 1e6)) + 1)) &
+        gray_valid_;  // only pixels this frame's conversion wrote
+    if (template_roi_.area() > 0) {
+      template_gray_.create(gray.size(), CV_8UC1);
+      gray(template_roi_).copyTo(template_gray_(template_roi_));
+      template_map_ = image_from_stab_;
+      templates_deferred_ = true;
+    }
+  }
+  const bool pyramid = m.strategy == SearchStrategy::kPyramid;
+  for (PointState& p : points_) {
+    if (DeferTemplate(p)) continue;
+    p.prev_pending = false;
+    SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, m.block), m.block, &p.prev);
+    if (pyramid) {
+      SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, HalfBlock(m), 2.0), HalfBlock(m),
+                  &p.prev_half);
+    }
+  }
+}
+
+void BlockTracker::SamplePending(PointState& p) {
+  if (!p.prev_pending) return;
+  const BlockMatchOptions& m = options_.match;
+  SamplePatch(template_gray_, PatchToImage(template_map_, p.prev_centre, m.block), m.block, &p.prev);
+  if (m.strategy == SearchStrategy::kPyramid) {
+    SamplePatch(template_gray_, PatchToImage(template_map_, p.prev_centre, HalfBlock(m), 2.0),
+                HalfBlock(m), &p.prev_half);
+  }
+  p.prev_pending = false;
 }
 
 TrackStep BlockTracker::Track(const cv::Mat& frame) { return Track(frame, {}); }
@@ -321,6 +410,7 @@ TrackStep BlockTracker::Track(
   double worst_outside = 0.0;
   for (size_t j = 0; j < 2; ++j) {
     PointState& p = points_[static_cast<size_t>(kReference[j])];
+    SamplePending(p);
     const Eigen::Vector2d centre = landmarks::Apply(landmarks::Inverse(image_from_stab_),
                                                     reference_in_image_[j]);
     const PointMatch r = MatchPoint(gray, p, image_from_stab_, centre, options_.reference_search);
@@ -524,7 +614,8 @@ TrackStep BlockTracker::Track(
         landmarks::Inverse(image_from_stab_).leftCols<2>() * reference_velocity_[j];
   }
   image_from_stab_ = image_from_stab;
-  UpdateTemplates(gray, image_from_stab_);
+  DeferTemplates(gray);
+  tracked_frame_data_ = frame.data;
   last_shape_ = step.shape_in_image;
   last_confidence_ = step.point_confidence;
   last_first_ncc_ = first_ncc;
@@ -568,8 +659,10 @@ landmarks::Shape BlockTracker::FitTarget(const landmarks::Shape& fit_in_image) {
 void BlockTracker::SetShape(const cv::Mat& frame, const landmarks::Shape& shape_in_image,
                             double min_move_px) {
   if (!started_ || lost_ || !shape_in_image.AllFinite()) return;
-  const cv::Mat gray = ToGray(frame, true);  // the frame just tracked: its face region suffices
-  Require(gray.size() == size_, "tracker: frame size changed on correction");
+  Require(frame.size() == size_, "tracker: frame size changed on correction");
+  // The frame just tracked: its templates may come from the copy DeferTemplates made.
+  const bool may_defer = templates_deferred_ && frame.data == tracked_frame_data_;
+  cv::Mat gray;  // converted only if a template is sampled here
   const Affine2d stab_from_image = landmarks::Inverse(image_from_stab_);
   const BlockMatchOptions& m = options_.match;
   const bool pyramid = m.strategy == SearchStrategy::kPyramid;
@@ -581,10 +674,14 @@ void BlockTracker::SetShape(const cv::Mat& frame, const landmarks::Shape& shape_
     if (IsReference(i)) {
       reference_in_image_[i == kReference[0] ? 0 : 1] = shape_in_image[i];
     }
-    SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, m.block), m.block, &p.prev);
-    if (pyramid) {
-      SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, HalfBlock(m), 2.0), HalfBlock(m),
-                  &p.prev_half);
+    if (!(may_defer && DeferTemplate(p))) {
+      p.prev_pending = false;
+      if (gray.empty()) gray = ToGray(frame, true);  // its face region suffices
+      SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, m.block), m.block, &p.prev);
+      if (pyramid) {
+        SamplePatch(gray, PatchToImage(image_from_stab_, p.in_stab, HalfBlock(m), 2.0),
+                    HalfBlock(m), &p.prev_half);
+      }
     }
     last_shape_[i] = shape_in_image[i];
   }

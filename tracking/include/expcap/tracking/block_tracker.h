@@ -198,6 +198,10 @@ class BlockTracker {
     Patch first, first_half;  // first-frame template (and half resolution for kPyramid)
     RefineTerms first_terms;  // the first template's least-squares terms (computed once)
     Patch prev, prev_half;    // previous-frame template
+    // prev (and prev_half) are still to be sampled from template_gray_ at prev_centre (stabilised
+    // px) through template_map_ (DeferTemplates).
+    bool prev_pending = false;
+    Eigen::Vector2d prev_centre = Eigen::Vector2d::Zero();
     Eigen::Vector2d in_stab = Eigen::Vector2d::Zero();   // position, stabilised frame (px)
     Eigen::Vector2d velocity = Eigen::Vector2d::Zero();  // last motion in the frame it is matched in
   };
@@ -227,6 +231,16 @@ class BlockTracker {
   // Claims and matches one point of shared_; false when none is left.
   bool MatchNextPoint();
   void UpdateTemplates(const cv::Mat& gray, const landmarks::Affine2d& image_from_stab);
+  // The previous-frame templates of the frame just tracked, sampled when they are first matched
+  // (issue 7): SetShape moves most points after the fit, so sampling them at the end of Track was
+  // mostly redone, and both ran on the blocks' lane alone; a template sampled while the next
+  // frame's points are matched is shared by both lanes. The face region of `gray` is copied into
+  // template_gray_ (the frame may be gone or its buffer reused by then) and each template is
+  // sampled from the copy, through the same map: the same samples. A template whose samples
+  // would leave the copied region is sampled at once.
+  void DeferTemplates(const cv::Mat& gray);
+  bool DeferTemplate(PointState& p);  // marks p's template pending if it can be; false: sample now
+  void SamplePending(PointState& p);
   // Grey version of `frame` in gray_ (whole frame, or only the face region around the last shape).
   cv::Mat ToGray(const cv::Mat& frame, bool face_region_only);
 
@@ -248,6 +262,12 @@ class BlockTracker {
   std::array<Eigen::Vector2d, landmarks::kNumPoints> fit_bias_in_stab_{};
   int bias_samples_ = 0;  // fits averaged into fit_bias_in_stab_
   cv::Mat gray_;  // grey conversion buffer, frame size
+  cv::Rect gray_valid_;  // the part of ToGray's last result that is this frame's
+  cv::Mat template_gray_;  // frame size; template_roi_ holds the last tracked frame's pixels
+  cv::Rect template_roi_;
+  landmarks::Affine2d template_map_ = landmarks::IdentityAffine();  // its image_from_stab_
+  bool templates_deferred_ = false;  // template_gray_ is the last Track's frame
+  const uint8_t* tracked_frame_data_ = nullptr;  // that frame's pixels (SetShape's check)
   std::unique_ptr<SharedMatch> shared_ = std::make_unique<SharedMatch>();
 };
 
