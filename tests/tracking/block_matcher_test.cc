@@ -201,6 +201,11 @@ TEST(LazyWindow, SameMatchesAsTheWholeWindow) {
     EXPECT_EQ(an.ncc, bn.ncc);
     RefineTerms terms;
     terms.Compute(templ);
+    // The template's statistics from its RefineTerms: the same match.
+    const MatchResult cn = MatchBlockNear(templ, lazy, integer, best, 1, &terms);
+    EXPECT_EQ(cn.offset, an.offset);
+    EXPECT_EQ(cn.ncc, an.ncc);
+    EXPECT_EQ(cn.cost, an.cost);
     const Eigen::Vector2d ra = RefineOffset(templ, whole, o, best, &terms);
     const Eigen::Vector2d rb = RefineOffset(templ, lazy, o, best, &terms);
     EXPECT_EQ(ra, rb) << "case " << k;

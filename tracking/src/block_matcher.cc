@@ -62,8 +62,9 @@ struct TemplateStats {
   double count = 0.0;  // sum of weights
 };
 
-// Fills `s` (its buffer reused: no allocation once warm).
-void StatsOf(const Patch& t, TemplateStats& s) {
+// Fills `s` (its buffer reused: no allocation once warm); S is TemplateStats or RefineTerms.
+template <typename S>
+void StatsOf(const Patch& t, S& s) {
   const bool weighted = !t.weight.empty();
   double mean = 0.0, n = 0.0;
   for (size_t i = 0; i < t.px.size(); ++i) {
@@ -94,8 +95,11 @@ class CostSurface {
   // (RefineOffset's least-squares path evaluates none).
   // `lazy`: the window's sampler when `window` is a LazyWindow's patch (each evaluation then
   // samples what it reads first), else nullptr.
-  CostSurface(const Patch& templ, const Patch& window, MatchCost cost, LazyWindow* lazy = nullptr)
-      : t_(templ), w_(window), lazy_(lazy), cost_(cost), radius_((window.size - templ.size) / 2),
+  // `given`: the template's statistics computed before (RefineTerms), else computed here.
+  CostSurface(const Patch& templ, const Patch& window, MatchCost cost, LazyWindow* lazy = nullptr,
+              const RefineTerms* given = nullptr)
+      : t_(templ), w_(window), lazy_(lazy), given_(given), cost_(cost),
+        radius_((window.size - templ.size) / 2),
         side_(2 * radius_ + 1), buffers_(Acquire()), cache_(buffers_->cache), ncc_(buffers_->ncc),
         stats_(buffers_->stats) {
     cache_.assign(static_cast<size_t>(side_ * side_), std::numeric_limits<double>::quiet_NaN());
@@ -132,7 +136,13 @@ class CostSurface {
   void Evaluate(int dx, int dy, size_t k) {
     ++evaluations_;
     if (!have_stats_) {
-      StatsOf(t_, stats_);
+      if (given_ != nullptr && given_->size == t_.size) {
+        stats_.zero_mean.assign(given_->zero_mean.begin(), given_->zero_mean.end());
+        stats_.norm = given_->norm;
+        stats_.count = given_->count;
+      } else {
+        StatsOf(t_, stats_);
+      }
       have_stats_ = true;
     }
     const int b = t_.size;
@@ -229,6 +239,7 @@ class CostSurface {
   const Patch& t_;
   const Patch& w_;
   LazyWindow* lazy_;
+  const RefineTerms* given_;
   MatchCost cost_;
   int radius_;
   int side_;
@@ -340,6 +351,7 @@ void RefineTerms::Compute(const Patch& templ) {
       normal.noalias() += j * j.transpose();
     }
   }
+  StatsOf(templ, *this);
   size = b;
 }
 
@@ -580,9 +592,10 @@ Eigen::Vector2d RefineOffsetIn(const Patch& templ, const Patch& window, LazyWind
 }
 
 MatchResult MatchBlockNearIn(const Patch& templ, const Patch& window, LazyWindow* lazy,
-                             const BlockMatchOptions& options, Eigen::Vector2i centre, int radius) {
+                             const BlockMatchOptions& options, Eigen::Vector2i centre, int radius,
+                             const RefineTerms* terms = nullptr) {
   CV_Assert(window.size >= templ.size && (window.size - templ.size) % 2 == 0 && radius >= 0);
-  CostSurface surface(templ, window, options.cost, lazy);
+  CostSurface surface(templ, window, options.cost, lazy, terms);
   const int r = surface.radius();
   const Eigen::Vector2i c = centre.cwiseMax(-r).cwiseMin(r);
   const Eigen::Vector2i best = FullSearch(surface, (c.array() - radius).max(-r).matrix(),
@@ -621,8 +634,8 @@ MatchResult MatchBlockNear(const Patch& templ, const Patch& window, const BlockM
 }
 
 MatchResult MatchBlockNear(const Patch& templ, LazyWindow& window, const BlockMatchOptions& options,
-                           Eigen::Vector2i centre, int radius) {
-  return MatchBlockNearIn(templ, window.patch(), &window, options, centre, radius);
+                           Eigen::Vector2i centre, int radius, const RefineTerms* terms) {
+  return MatchBlockNearIn(templ, window.patch(), &window, options, centre, radius, terms);
 }
 
 double LazyWindow::Reset(const cv::Mat& gray, const landmarks::Affine2d& image_from_patch,

@@ -254,7 +254,8 @@ BlockTracker::PointMatch BlockTracker::MatchPoint(const cv::Mat& gray, PointStat
                                          pyramid ? &p.prev_half : nullptr,
                                          pyramid ? &window_half : nullptr);
   const MatchResult by_first =
-      MatchBlockNear(p.first, window, integer, RoundVec(by_prev.offset), options_.anchor_radius);
+      MatchBlockNear(p.first, window, integer, RoundVec(by_prev.offset), options_.anchor_radius,
+                     &p.first_terms);
   const bool anchored = by_first.ncc >= options_.anchor_min_ncc;
   const MatchResult& chosen = anchored ? by_first : by_prev;
   out.position = centre_in_frame + RefineOffset(anchored ? p.first : p.prev, window, m,

@@ -115,6 +115,8 @@ MatchResult MatchBlock(const Patch& templ, const Patch& window, const BlockMatch
                        Eigen::Vector2i start = Eigen::Vector2i::Zero(),
                        const Patch* templ_half = nullptr, const Patch* window_half = nullptr);
 
+struct RefineTerms;
+
 // MatchBlock on a lazily sampled window (the same result bit for bit; kPyramid samples it whole).
 MatchResult MatchBlock(const Patch& templ, LazyWindow& window, const BlockMatchOptions& options,
                        Eigen::Vector2i start = Eigen::Vector2i::Zero(),
@@ -125,16 +127,23 @@ MatchResult MatchBlock(const Patch& templ, LazyWindow& window, const BlockMatchO
 // even). Used to re-anchor a point to its first-frame template near another template's match.
 MatchResult MatchBlockNear(const Patch& templ, const Patch& window, const BlockMatchOptions& options,
                            Eigen::Vector2i centre, int radius);
+// `terms`: templ's RefineTerms when the caller keeps them (their statistics are used; the same
+// result).
 MatchResult MatchBlockNear(const Patch& templ, LazyWindow& window, const BlockMatchOptions& options,
-                           Eigen::Vector2i centre, int radius);
+                           Eigen::Vector2i centre, int radius, const RefineTerms* terms = nullptr);
 
 // The template's terms of the least-squares refinement (Subpixel::kLeastSquares): its weighted
 // gradient Jacobian per sample and their 4x4 normal matrix. They depend on the template alone, so
 // a template that stays (the first-frame one) computes them once (issue 7).
+// Also the template's statistics that every cost evaluation reuses (its weighted zero-mean
+// samples, their norm and the weights' sum), which MatchBlockNear takes when given.
 struct RefineTerms {
   int size = 0;  // template side they were computed for (0: none)
   std::vector<Eigen::Vector4f> jac;
   Eigen::Matrix4f normal = Eigen::Matrix4f::Zero();
+  std::vector<float> zero_mean;  // (t - mean) * weight
+  double norm = 0.0;   // of zero_mean
+  double count = 0.0;  // sum of weights
   void Compute(const Patch& templ);
 };
 
