@@ -55,6 +55,18 @@ inline void SampleRunInside(const uint8_t* base, size_t step, double& x, double&
   }
 }
 
+// Whether the size x size patch through image_from_patch has its four corners (so, being a
+// parallelogram, every sample) at least a pixel inside the image's last row and column: then no
+// sample needs clamping. SamplePatch and LazyWindow decide their path by this one test.
+bool CornersInside(const cv::Mat& gray, const landmarks::Affine2d& m, int size) {
+  const double max_x = gray.cols - 1, max_y = gray.rows - 1, s1 = size - 1;
+  for (const auto& [u, v] : {std::pair{0.0, 0.0}, {s1, 0.0}, {0.0, s1}, {s1, s1}}) {
+    const double x = m(0, 0) * u + m(0, 1) * v + m(0, 2), y = m(1, 0) * u + m(1, 1) * v + m(1, 2);
+    if (!(x >= 0 && y >= 0 && x < max_x && y < max_y)) return false;
+  }
+  return true;
+}
+
 // Template statistics that every offset reuses: zero-mean copy and its norm (for ZNCC).
 struct TemplateStats {
   std::vector<float> zero_mean;  // (t - mean) * weight
@@ -101,9 +113,17 @@ class CostSurface {
       : t_(templ), w_(window), lazy_(lazy), given_(given), cost_(cost),
         radius_((window.size - templ.size) / 2),
         side_(2 * radius_ + 1), buffers_(Acquire()), cache_(buffers_->cache), ncc_(buffers_->ncc),
-        stats_(buffers_->stats) {
-    cache_.assign(static_cast<size_t>(side_ * side_), std::numeric_limits<double>::quiet_NaN());
-    ncc_.assign(cache_.size(), 0.0);
+        stamp_(buffers_->stamp), stats_(buffers_->stats) {
+    // An offset's cost is cached when its stamp is this surface's generation: the buffers are
+    // not refilled for every surface (3 a point, 289 offsets each; perf: 0.7 % of a track).
+    const size_t n = static_cast<size_t>(side_ * side_);
+    cache_.resize(n);
+    ncc_.resize(n);
+    if (stamp_.size() < n || ++buffers_->generation == 0) {
+      stamp_.assign(std::max(n, stamp_.size()), 0);
+      buffers_->generation = 1;
+    }
+    generation_ = buffers_->generation;
   }
   ~CostSurface() { buffers_->in_use = false; }
   CostSurface(const CostSurface&) = delete;
@@ -118,7 +138,10 @@ class CostSurface {
 
   double Cost(int dx, int dy) {
     const size_t k = Index(dx, dy);
-    if (std::isnan(cache_[k])) Evaluate(dx, dy, k);
+    if (stamp_[k] != generation_) {
+      Evaluate(dx, dy, k);
+      stamp_[k] = generation_;
+    }
     return cache_[k];
   }
   double NccAt(int dx, int dy) {
@@ -222,6 +245,8 @@ class CostSurface {
 
   struct Buffers {
     std::vector<double> cache, ncc;
+    std::vector<uint32_t> stamp;
+    uint32_t generation = 0;
     TemplateStats stats;
     bool in_use = false;
   };
@@ -246,6 +271,8 @@ class CostSurface {
   Buffers* buffers_;
   std::vector<double>& cache_;
   std::vector<double>& ncc_;
+  std::vector<uint32_t>& stamp_;
+  uint32_t generation_ = 0;
   TemplateStats& stats_;
   bool have_stats_ = false;
   int evaluations_ = 0;
@@ -465,13 +492,7 @@ double SamplePatch(const cv::Mat& gray, const landmarks::Affine2d& image_from_pa
   const double max_x = gray.cols - 1, max_y = gray.rows - 1;
   const size_t step = gray.step[0];
   const uint8_t* base = gray.ptr<uint8_t>(0);
-  // The patch is a parallelogram: it is inside the image iff its four corners are.
-  const double s1 = size - 1;
-  bool inside = true;
-  for (const auto& [u, v] : {std::pair{0.0, 0.0}, {s1, 0.0}, {0.0, s1}, {s1, s1}}) {
-    const double x = a * u + bb * v + c, y = d * u + e * v + f;
-    if (!(x >= 0 && y >= 0 && x < max_x && y < max_y)) inside = false;
-  }
+  const bool inside = CornersInside(gray, image_from_patch, size);
   int outside = 0;
   float* dst = out->px.data();
   if (inside && gray.cols > 1 && gray.rows > 1) {
@@ -648,12 +669,7 @@ double LazyWindow::Reset(const cv::Mat& gray, const landmarks::Affine2d& image_f
   e_ = image_from_patch(1, 1);
   f_ = image_from_patch(1, 2);
   // SamplePatch's test for its no-clamping path.
-  const double max_x = gray.cols - 1, max_y = gray.rows - 1, s1 = size - 1;
-  bool inside = gray.cols > 1 && gray.rows > 1;
-  for (const auto& [u, v] : {std::pair{0.0, 0.0}, {s1, 0.0}, {0.0, s1}, {s1, s1}}) {
-    const double x = a_ * u + b_ * v + c_, y = d_ * u + e_ * v + f_;
-    if (!(x >= 0 && y >= 0 && x < max_x && y < max_y)) inside = false;
-  }
+  const bool inside = gray.cols > 1 && gray.rows > 1 && CornersInside(gray, image_from_patch, size);
   rows_.assign(static_cast<size_t>(std::max(size, 0)), Row{});
   if (!inside) {
     all_ = true;
