@@ -3,6 +3,8 @@
 // first, so decoding is not timed):
 //   detect+predict  HOG face detection + 68-point shape predictor on every frame
 //   predict-only    shape predictor alone in the previous frame's detection box (Refit)
+//   detect-near     the detector on the pyramid levels of the previous frame's face (DetectNear,
+//                   a lost track's re-detection); same: its box is detect+predict's
 //   dlib track      tracking::DlibTrackVideo (refit, detection only when lost)
 //   segment         capture::SegmentFace with the colour model learned in frame 0's face box
 // and, with --synthetic, dlib on the generated faces of expcap::samples against their truth.
@@ -101,6 +103,21 @@ void BenchClip(const fs::path& clip, int64_t max_frames, tracking::FaceLandmarkD
   const double refit_ms = refits > 0 ? MsSince(t0) / refits : 0.0;
   const double refit_cpu = refits > 0 ? (CpuMs() - c0) / refits : 0.0;
 
+  // detect-near: the detector on the pyramid levels of the previous frame's face alone
+  // (FaceLandmarkDetector::DetectNear, how a lost track re-detects); "same" counts the frames whose
+  // box is detect+predict's
+  int near_calls = 0, near_same = 0;
+  t0 = Clock::now();
+  c0 = CpuMs();
+  for (size_t k = 1; k < n; ++k) {
+    if (!dets[k - 1]) continue;
+    const auto near = detector.DetectNear(frames[k].bgr, tracking::DlibBoxFromShape(dets[k - 1]->shape_in_image));
+    ++near_calls;
+    if (near && dets[k] && near->box == dets[k]->box) ++near_same;
+  }
+  const double near_ms = near_calls > 0 ? MsSince(t0) / near_calls : 0.0;
+  const double near_cpu = near_calls > 0 ? (CpuMs() - c0) / near_calls : 0.0;
+
   // the baseline tracker
   MemorySource source(frames, reader->info());
   tracking::DlibTrackStats stats;
@@ -138,10 +155,11 @@ void BenchClip(const fs::path& clip, int64_t max_frames, tracking::FaceLandmarkD
     segment_cpu = (CpuMs() - c0) / static_cast<double>(n);
   }
 
-  std::printf("%-16s %4dx%-4d %5zu | %6.1f %6.1f %6.1f%% | %5.2f %5.2f %6.3f | %5.2f %5.2f %4lld %6.1f%% %6.3f | %5.2f %5.2f %6.1f%%\n",
+  std::printf("%-16s %4dx%-4d %5zu | %6.1f %6.1f %6.1f%% | %5.2f %5.2f %6.3f | %5.2f %5.2f %6.1f%% | %5.2f %5.2f %4lld %6.1f%% %6.3f | %5.2f %5.2f %6.1f%%\n",
               clip.filename().string().c_str(), frames[0].bgr.cols, frames[0].bgr.rows, n, detect_ms, detect_cpu,
               100.0 * static_cast<double>(found) / static_cast<double>(n), refit_ms, refit_cpu,
-              refits > 0 && found > 1 ? nme_sum / std::max<int64_t>(1, found - 1) : 0.0, track_ms, track_cpu,
+              refits > 0 && found > 1 ? nme_sum / std::max<int64_t>(1, found - 1) : 0.0, near_ms, near_cpu,
+              near_calls > 0 ? 100.0 * near_same / near_calls : 0.0, track_ms, track_cpu,
               static_cast<long long>(stats.detections), 100.0 * static_cast<double>(stats.face_found) / static_cast<double>(n),
               track_pairs > 0 ? track_nme / track_pairs : 0.0, segment_ms, segment_cpu,
               100.0 * present / static_cast<double>(n));
@@ -269,10 +287,10 @@ int main(int argc, char** argv) {
     tracking::FaceLandmarkDetector detector;
     std::printf("model load %.0f ms\n", MsSince(t_load));
     if (!clips.empty()) {
-      std::printf("%-16s %-9s %5s | %-21s | %-18s | %-32s | %-19s\n", "clip", "size", "frames",
-                  "detect+predict", "predict-only", "dlib track", "segment");
-      std::printf("%-16s %-9s %5s | %6s %6s %7s | %5s %5s %6s | %5s %5s %4s %7s %6s | %5s %5s %7s\n", "", "", "",
-                  "wall", "cpu", "found", "wall", "cpu", "NME", "wall", "cpu", "det", "found", "NME", "wall",
+      std::printf("%-16s %-9s %5s | %-21s | %-18s | %-18s | %-32s | %-19s\n", "clip", "size", "frames",
+                  "detect+predict", "predict-only", "detect-near", "dlib track", "segment");
+      std::printf("%-16s %-9s %5s | %6s %6s %7s | %5s %5s %6s | %5s %5s %6s | %5s %5s %4s %7s %6s | %5s %5s %7s\n", "", "", "",
+                  "wall", "cpu", "found", "wall", "cpu", "NME", "wall", "cpu", "same", "wall", "cpu", "det", "found", "NME", "wall",
                   "cpu", "present");
       for (const auto& clip : clips) BenchClip(clip, max_frames, detector);
     }

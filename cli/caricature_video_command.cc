@@ -53,10 +53,9 @@ landmarks::ShapeSequence TrackWholeVideo(const std::string& video, const std::st
   };
   std::optional<landmarks::Shape> first;
   if (init != "auto") first = landmarks::ReadFirstShape(init);
-  const tracking::Redetector redetect = [&](const cv::Mat& bgr) -> std::optional<landmarks::Shape> {
-    const auto found = get_detector().DetectLargest(bgr);
-    if (!found) return std::nullopt;
-    return found->shape_in_image;
+  const tracking::Redetector redetect = [&](const cv::Mat& bgr,
+                                            const std::optional<landmarks::Shape>& last) {
+    return tracking::Redetect(get_detector(), bgr, last);
   };
   const tracking::Refitter refit = [&](const cv::Mat& bgr, const landmarks::Shape& current)
       -> std::optional<landmarks::Shape> {

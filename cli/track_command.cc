@@ -206,12 +206,11 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
   } else {
     if (!first) get_detector(true);
     const tracking::Redetector redetect =
-        [&](const cv::Mat& bgr) -> std::optional<landmarks::Shape> {
+        [&](const cv::Mat& bgr, const std::optional<landmarks::Shape>& last)
+        -> std::optional<landmarks::Shape> {
       tracking::FaceLandmarkDetector* d = get_detector(false);
       if (d == nullptr) return std::nullopt;
-      const auto found = d->DetectLargest(bgr);
-      if (!found) return std::nullopt;
-      return found->shape_in_image;
+      return tracking::Redetect(*d, bgr, last);
     };
     const tracking::Refitter refit = [&](const cv::Mat& bgr, const landmarks::Shape& current)
         -> std::optional<landmarks::Shape> {
@@ -229,16 +228,17 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
     bar.Finish();
     if (!flags.quiet) {
       std::fprintf(stderr,
-                   "track: %lld frames, %lld tracked, %lld lost, %lld re-acquired; "
-                   "matching %.3f ms/frame, segmentation %.3f ms/frame, %lld refits (%lld on a "
+                   "track: %lld frames, %lld tracked, %lld lost, %lld re-detections (%.1f ms "
+                   "each), %lld re-acquired; matching %.3f ms/frame, %lld refits (%lld on a "
                    "confidence drop, %lld redone after the blocks; %.3f ms/frame); contour "
                    "crossings on %lld frames (%lld "
                    "repaired, %lld written as failed)\n",
                    static_cast<long long>(stats.frames), static_cast<long long>(stats.tracked),
                    static_cast<long long>(stats.lost),
+                   static_cast<long long>(stats.redetections),
+                   stats.redetect_ms / std::max<int64_t>(1, stats.redetections),
                    static_cast<long long>(stats.reacquisitions),
                    stats.track_ms / std::max<int64_t>(1, stats.frames),
-                   stats.segment_ms / std::max<int64_t>(1, stats.frames),
                    static_cast<long long>(stats.refits),
                    static_cast<long long>(stats.refits_on_drop),
                    static_cast<long long>(stats.refits_redone),

@@ -243,6 +243,72 @@ TEST(FaceDetector, FindsSyntheticFacesCloseToTruth) {
   }
 }
 
+// DetectNear scans only the pyramid levels of faces near the expected size, on the pictures the
+// whole pyramid scans: the face comes out with the whole pyramid's box and score from the box of
+// its points, and from that box 0.8x or 1.25x too small or large (a
+// lost track's last shape is off).
+void ExpectNearGivesWholePyramidsFace(const cv::Mat& bgr) {
+  const auto whole = SharedDetector().DetectLargest(bgr);
+  ASSERT_TRUE(whole.has_value());
+  const cv::Rect derived = DlibBoxFromShape(whole->shape_in_image);
+  for (double f : {1.0, 0.8, 1.25}) {
+    SCOPED_TRACE("expected box scaled by " + std::to_string(f));
+    const cv::Point2d c(derived.x + 0.5 * derived.width, derived.y + 0.5 * derived.height);
+    const int side = static_cast<int>(std::lround(f * derived.width));
+    const cv::Rect expected(static_cast<int>(c.x - 0.5 * side), static_cast<int>(c.y - 0.5 * side), side, side);
+    const auto near = SharedDetector().DetectNear(bgr, expected);
+    ASSERT_TRUE(near.has_value());
+    EXPECT_EQ(near->box, whole->box);
+    EXPECT_DOUBLE_EQ(near->score, whole->score);
+    EXPECT_LT(lm::NormalizedMeanError(near->shape_in_image, whole->shape_in_image), 1e-12);
+  }
+}
+
+TEST(FaceDetector, DetectNearGivesTheWholePyramidsFaceOnGeneratedFrames) {
+  for (int p = 0; p < 3; ++p) {
+    const samples::Person person = samples::MakePerson(p, 700 + static_cast<uint64_t>(p));
+    samples::ClipOptions options;
+    options.frames = 40;
+    options.head.translation_px = 30;
+    options.head.rotation_deg = 10;
+    options.head.scale = 0.2;
+    const samples::ClipGenerator gen(person, options);
+    for (int k : {0, 13, 27}) {
+      SCOPED_TRACE("person " + std::to_string(p) + " frame " + std::to_string(k));
+      ExpectNearGivesWholePyramidsFace(gen.RenderFrame(k, nullptr));
+    }
+  }
+}
+
+TEST(FaceDetector, DetectNearGivesTheWholePyramidsFaceOnRealFrames) {
+  EXPCAP_REQUIRE_SHARED_DATA("videos");
+  for (const auto& frame : RealFrames()) {
+    SCOPED_TRACE(frame.name);
+    ExpectNearGivesWholePyramidsFace(frame.bgr);
+  }
+}
+
+TEST(FaceDetector, DetectNearLooksEverywhereWhenNoFaceIsNearTheBox) {
+  const samples::ClipGenerator gen(samples::MakePerson(0, 9), samples::ClipOptions{});
+  const cv::Mat bgr = gen.RenderFrame(0, nullptr);
+  const auto whole = SharedDetector().DetectLargest(bgr);
+  ASSERT_TRUE(whole.has_value());
+  // A small box in a corner: no face at its size or place; the whole pyramid finds the face.
+  const auto near = SharedDetector().DetectNear(bgr, cv::Rect(0, 0, 20, 20));
+  ASSERT_TRUE(near.has_value());
+  EXPECT_EQ(near->box, whole->box);
+  // No face at all: none.
+  const cv::Mat blank(bgr.size(), CV_8UC3, cv::Scalar(128, 128, 128));
+  EXPECT_FALSE(SharedDetector().DetectNear(blank, whole->box).has_value());
+  // Redetect: near the last shape's box, or the whole picture without a last shape.
+  const auto again = Redetect(SharedDetector(), bgr, whole->shape_in_image);
+  ASSERT_TRUE(again.has_value());
+  EXPECT_LT(lm::NormalizedMeanError(*again, whole->shape_in_image), 1e-12);
+  const auto first = Redetect(SharedDetector(), bgr, std::nullopt);
+  ASSERT_TRUE(first.has_value());
+  EXPECT_LT(lm::NormalizedMeanError(*first, whole->shape_in_image), 1e-9);
+}
+
 // Paper 6.1 step 1 on real frames: the colour model learned in dlib's face box segments a
 // region whose box contains the face box.
 TEST(FaceSegmentationOnRealFrames, MaskBoxContainsDlibFaceBox) {

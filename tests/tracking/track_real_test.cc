@@ -37,10 +37,8 @@ TEST(TrackReal, Cap13AgreesWithDlibPerFrame) {
   TrackVideoStats stats;
   const landmarks::ShapeSequence track = TrackVideo(
       *source, std::nullopt,
-      [&](const cv::Mat& bgr) -> std::optional<landmarks::Shape> {
-        const auto d = detector.DetectLargest(bgr);
-        if (!d) return std::nullopt;
-        return d->shape_in_image;
+      [&](const cv::Mat& bgr, const std::optional<landmarks::Shape>& last) {
+        return Redetect(detector, bgr, last);
       },
       options, {}, {}, &stats,
       [&](const cv::Mat& bgr, const landmarks::Shape& current) -> std::optional<landmarks::Shape> {
@@ -108,10 +106,8 @@ landmarks::ShapeSequence TrackSlice(const std::filesystem::path& video, FaceLand
   auto source = capture::VideoReader::Open(video, vo);
   return TrackVideo(
       *source, first,
-      [&](const cv::Mat& image) -> std::optional<landmarks::Shape> {
-        const auto d = detector.DetectLargest(image);
-        if (!d) return std::nullopt;
-        return d->shape_in_image;
+      [&](const cv::Mat& image, const std::optional<landmarks::Shape>& last) {
+        return Redetect(detector, image, last);
       },
       TrackVideoOptions{}, {}, {}, nullptr,
       [&](const cv::Mat& image, const landmarks::Shape& current) -> std::optional<landmarks::Shape> {

@@ -27,6 +27,14 @@ namespace lm = expcap::landmarks;
 constexpr double kDlibBoxSidePerIod = 1.68;
 constexpr double kDlibBoxOffsetXPerIod = 0.01;
 constexpr double kDlibBoxOffsetYPerIod = 0.01;
+// Side of the boxes dlib's frontal face detector reports in the pyramid level where it finds a face
+// (its 80x80-pixel window less the padding), pixels of that level: 73 on every face of the tests'
+// real and generated frames (DetectNear).
+constexpr double kNativeBoxSide = 73.0;
+// DetectNear scans the levels of faces of these multiples of the expected box's side: the box of
+// a track's points is within ~8 % (1 sd) of the detector's (tests/tracking/face_detector_test.cc).
+constexpr double kNearSmallest = 0.8;
+constexpr double kNearLargest = 1.5;
 
 std::shared_ptr<const ShapeCascade> LoadShapePredictor(const std::filesystem::path& path) {
   auto model = ShapeCascade::Load(path);
@@ -92,6 +100,22 @@ struct FaceLandmarkDetector::Impl {
     return *detector;
   }
 
+  // The HOG detector limited to its first `levels` pyramid levels (DetectNear), made once per count.
+  std::vector<std::pair<int, dlib::frontal_face_detector>> level_detectors;
+  dlib::frontal_face_detector& LevelDetector(int levels) {
+    for (auto& [n, d] : level_detectors) {
+      if (n == levels) return d;
+    }
+    const dlib::frontal_face_detector& full = Detector();
+    dlib::frontal_face_detector::image_scanner_type scanner;
+    scanner.copy_configuration(full.get_scanner());
+    scanner.set_max_pyramid_levels(static_cast<unsigned long>(levels));
+    std::vector<dlib::frontal_face_detector::feature_vector_type> w;
+    for (unsigned long i = 0; i < full.num_detectors(); ++i) w.push_back(full.get_w(i));
+    level_detectors.emplace_back(levels, dlib::frontal_face_detector(scanner, full.get_overlap_tester(), w));
+    return level_detectors.back().second;
+  }
+
   // The shape predictor on the full-resolution image, sub-pixel (shape_cascade.h).
   lm::Shape Predict(const cv::Mat& image, const cv::Rect& box) const {
     return lm::ShapeFromIbug68(predictor->Fit(image, box));
@@ -109,52 +133,141 @@ FaceLandmarkDetector::~FaceLandmarkDetector() = default;
 FaceLandmarkDetector::FaceLandmarkDetector(FaceLandmarkDetector&&) noexcept = default;
 FaceLandmarkDetector& FaceLandmarkDetector::operator=(FaceLandmarkDetector&&) noexcept = default;
 
-std::vector<std::pair<cv::Rect, double>> FaceLandmarkDetector::DetectBoxes(const cv::Mat& image) {
-  RequireImage(image, "face detection");
-  // Detection runs on gray: dlib's HOG takes the strongest gradient over the colour channels, so
-  // gray computes one gradient instead of three, and finds the same faces on the real clips
-  // (tests/tracking/face_detector_test.cc, GrayInputGivesSameFaces).
+namespace {
+
+// The gray picture the HOG detector scans: the image converted once, scaled by `scale`.
+cv::Mat ScaledGray(const cv::Mat& image, double scale) {
   cv::Mat gray;
   if (image.type() == CV_8UC3) {
     cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
   } else {
     gray = image;
   }
+  if (scale == 1.0) return gray;
+  const cv::Size size(std::max(1, static_cast<int>(std::lround(gray.cols * scale))),
+                      std::max(1, static_cast<int>(std::lround(gray.rows * scale))));
+  cv::Mat scaled;
+  cv::resize(gray, scaled, size, 0, 0, scale < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR);
+  return scaled;
+}
+
+// Detections in the scanned picture's pixels -> boxes in the image's (sx, sy: scanned / image).
+std::vector<std::pair<cv::Rect, double>> BoxesInImage(const std::vector<dlib::rect_detection>& dets,
+                                                      double sx, double sy) {
+  std::vector<std::pair<cv::Rect, double>> out;
+  out.reserve(dets.size());
+  for (const auto& d : dets) {
+    const dlib::rectangle& r = d.rect;
+    const double x0 = r.left() / sx, y0 = r.top() / sy;
+    const double x1 = (r.right() + 1) / sx, y1 = (r.bottom() + 1) / sy;
+    const cv::Rect box(static_cast<int>(std::lround(x0)), static_cast<int>(std::lround(y0)),
+                       std::max(1, static_cast<int>(std::lround(x1 - x0))),
+                       std::max(1, static_cast<int>(std::lround(y1 - y0))));
+    out.emplace_back(box, d.detection_confidence);
+  }
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
+  return out;
+}
+
+}  // namespace
+
+double FaceLandmarkDetector::ScanScale(const cv::Mat& image) const {
+  const int max_side = std::max(image.cols, image.rows);
+  const double up = std::pow(2.0, options_.upsample);
+  if (options_.detect_max_side > 0 && max_side > options_.detect_max_side) {
+    return up * static_cast<double>(options_.detect_max_side) / max_side;
+  }
+  return up;
+}
+
+std::vector<std::pair<cv::Rect, double>> FaceLandmarkDetector::DetectBoxes(const cv::Mat& image) {
+  RequireImage(image, "face detection");
+  // Detection runs on gray: dlib's HOG takes the strongest gradient over the colour channels, so
+  // gray computes one gradient instead of three, and finds the same faces on the real clips
+  // (tests/tracking/face_detector_test.cc, GrayInputGivesSameFaces).
   auto run = [&](double scale) {
-    cv::Mat scaled = gray;
-    if (scale != 1.0) {
-      const cv::Size size(std::max(1, static_cast<int>(std::lround(gray.cols * scale))),
-                          std::max(1, static_cast<int>(std::lround(gray.rows * scale))));
-      cv::resize(gray, scaled, size, 0, 0, scale < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR);
-    }
-    const double sx = static_cast<double>(scaled.cols) / image.cols;
-    const double sy = static_cast<double>(scaled.rows) / image.rows;
+    const cv::Mat scaled = ScaledGray(image, scale);
     std::vector<dlib::rect_detection> dets;
     const dlib::cv_image<unsigned char> view(scaled);
     impl_->Detector()(view, dets, options_.adjust_threshold);
-    std::vector<std::pair<cv::Rect, double>> out;
-    out.reserve(dets.size());
-    for (const auto& d : dets) {
-      const dlib::rectangle& r = d.rect;
-      const double x0 = r.left() / sx, y0 = r.top() / sy;
-      const double x1 = (r.right() + 1) / sx, y1 = (r.bottom() + 1) / sy;
-      const cv::Rect box(static_cast<int>(std::lround(x0)), static_cast<int>(std::lround(y0)),
-                         std::max(1, static_cast<int>(std::lround(x1 - x0))),
-                         std::max(1, static_cast<int>(std::lround(y1 - y0))));
-      out.emplace_back(box, d.detection_confidence);
-    }
-    std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
-    return out;
+    return BoxesInImage(dets, static_cast<double>(scaled.cols) / image.cols,
+                        static_cast<double>(scaled.rows) / image.rows);
   };
-  const int max_side = std::max(image.cols, image.rows);
   const double up = std::pow(2.0, options_.upsample);
-  double scale = up;
-  if (options_.detect_max_side > 0 && max_side > options_.detect_max_side) {
-    scale = up * static_cast<double>(options_.detect_max_side) / max_side;
-  }
+  const double scale = ScanScale(image);
   auto found = run(scale);
   if (found.empty() && scale < up && options_.retry_full_resolution) found = run(up);
   return found;
+}
+
+std::optional<Detection> FaceLandmarkDetector::DetectNear(const cv::Mat& image,
+                                                          const cv::Rect& expected_box_in_image) {
+  RequireImage(image, "face detection");
+  const cv::Mat scaled = ScaledGray(image, ScanScale(image));
+  const double sx = static_cast<double>(scaled.cols) / image.cols;
+  const double sy = static_cast<double>(scaled.rows) / image.rows;
+  const double side = std::sqrt(sx * sy) * std::sqrt(static_cast<double>(expected_box_in_image.area()));
+  std::optional<Detection> best;
+  if (side >= 1.0) {
+    // dlib's frontal detector reports a box of ~kNativeBoxSide px in the pyramid level it finds
+    // the face in; level l of pyramid_down<6> is (5/6)^l of the scanned picture. The levels that
+    // see faces of kNearSmallest-kNearLargest x the expected side are scanned, one at a time, on pictures made as
+    // dlib makes them (pyramid_down<6> of the previous level; none under 64 px, as dlib), so each
+    // detection's integer box in its level, mapped up those levels and rounded, is the box the
+    // whole pyramid reports; then dlib's non-maximum suppression over the levels.
+    const double per_level = std::log(6.0 / 5.0);
+    const int lo = std::max(0, static_cast<int>(std::floor(std::log(kNearSmallest * side / kNativeBoxSide) / per_level)));
+    const int hi = std::max(lo, static_cast<int>(std::ceil(std::log(kNearLargest * side / kNativeBoxSide) / per_level)));
+    const dlib::pyramid_down<6> pyr;
+    const dlib::cv_image<unsigned char> view(scaled);
+    dlib::array2d<unsigned char> level_picture, next;
+    dlib::frontal_face_detector& one_level = impl_->LevelDetector(1);
+    std::vector<dlib::rect_detection> found;
+    for (int l = 0; l <= hi; ++l) {
+      if (l == 1) pyr(view, level_picture);
+      if (l > 1) {
+        pyr(level_picture, next);
+        dlib::swap(level_picture, next);
+      }
+      if (l > 0 && (level_picture.nc() < 64 || level_picture.nr() < 64)) break;
+      if (l < lo) continue;
+      std::vector<dlib::rect_detection> dets;
+      if (l == 0) {
+        one_level(view, dets, options_.adjust_threshold);
+      } else {
+        one_level(level_picture, dets, options_.adjust_threshold);
+      }
+      for (auto& d : dets) {
+        d.rect = pyr.rect_up(dlib::drectangle(d.rect), static_cast<unsigned>(l));
+        found.push_back(d);
+      }
+    }
+    std::sort(found.begin(), found.end(), [](const auto& x, const auto& y) {
+      return x.detection_confidence > y.detection_confidence;
+    });
+    const dlib::test_box_overlap overlaps = impl_->Detector().get_overlap_tester();
+    std::vector<dlib::rect_detection> dets;
+    for (const auto& d : found) {
+      if (std::none_of(dets.begin(), dets.end(), [&](const auto& kept) { return overlaps(kept.rect, d.rect); })) {
+        dets.push_back(d);
+      }
+    }
+    const auto boxes = BoxesInImage(dets, sx, sy);
+    double best_overlap = 0.0;
+    for (const auto& [box, score] : boxes) {
+      const double inter = (box & expected_box_in_image).area();
+      const double iou = inter / (box.area() + expected_box_in_image.area() - inter);
+      if (iou > best_overlap) {
+        best_overlap = iou;
+        best.emplace();
+        best->box = box;
+        best->score = score;
+      }
+    }
+  }
+  if (!best) return DetectLargest(image);
+  best->shape_in_image = impl_->Predict(image, best->box);
+  return best;
 }
 
 std::vector<Detection> FaceLandmarkDetector::Detect(const cv::Mat& image) {
@@ -219,6 +332,16 @@ cv::Rect DlibBoxFromShape(const landmarks::Shape& s) {
   const double cy = centre.y() + kDlibBoxOffsetYPerIod * iod;
   return cv::Rect(static_cast<int>(std::lround(cx - side / 2)), static_cast<int>(std::lround(cy - side / 2)),
                   static_cast<int>(std::lround(side)), static_cast<int>(std::lround(side)));
+}
+
+std::optional<landmarks::Shape> Redetect(FaceLandmarkDetector& detector, const cv::Mat& image,
+                                         const std::optional<landmarks::Shape>& last_in_image) {
+  const bool near = last_in_image && last_in_image->AllFinite() &&
+                    ((*last_in_image)[lm::kOuterEyeCornerRight] - (*last_in_image)[lm::kOuterEyeCornerLeft]).norm() > 1.0;
+  const auto found = near ? detector.DetectNear(image, DlibBoxFromShape(*last_in_image))
+                          : detector.DetectLargest(image);
+  if (!found) return std::nullopt;
+  return found->shape_in_image;
 }
 
 }  // namespace expcap::tracking

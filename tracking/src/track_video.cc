@@ -167,7 +167,7 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
   } else {
     Require(static_cast<bool>(redetect), "no initial points and no face detector");
     const auto t0 = Clock::now();
-    const auto found = redetect(capture::Pixels(frame));
+    const auto found = redetect(capture::Pixels(frame), std::nullopt);
     stats.redetect_ms += MsSince(t0);
     ++stats.redetections;
     Require(found.has_value(), "no face found in the first frame of '" + info.path +
@@ -418,7 +418,7 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
       ++lost_for;
       if (try_now) {
         const auto t0 = Clock::now();
-        const auto found = redetect(image);
+        const auto found = redetect(image, tracker.last_shape_in_image());
         stats.redetect_ms += MsSince(t0);
         ++stats.redetections;
         if (found && found->AllFinite()) {

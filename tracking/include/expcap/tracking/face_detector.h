@@ -66,10 +66,19 @@ class FaceLandmarkDetector {
   Detection Refit(const cv::Mat& image, const cv::Rect& box_in_image) const;
   // Face boxes only (no shape), best first.
   std::vector<std::pair<cv::Rect, double>> DetectBoxes(const cv::Mat& image);
+  // The face nearest a box where one is expected (a lost track's last box, DlibBoxFromShape):
+  // the detector scans only the pyramid levels at which faces of 0.8-1.5x that box's side are
+  // found, on the same pyramid images DetectBoxes builds (dlib's own down-sampling, repeated), so
+  // such a face comes out with the box and score DetectBoxes gives it, at a
+  // fraction of the cost (~4x less for a face of ~200 px in a 480 px frame). The detection overlapping
+  // `expected_box_in_image` most; when none overlaps, DetectLargest on the whole pyramid.
+  std::optional<Detection> DetectNear(const cv::Mat& image, const cv::Rect& expected_box_in_image);
 
   const FaceDetectorOptions& options() const { return options_; }
 
  private:
+  // The scale of the picture the HOG detector scans over the image (detect_max_side, upsample).
+  double ScanScale(const cv::Mat& image) const;
   struct Impl;
   FaceDetectorOptions options_;
   std::unique_ptr<Impl> impl_;
@@ -80,5 +89,10 @@ class FaceLandmarkDetector {
 // detector, so that Refit(image, DlibBoxFromShape(previous_shape)) keeps tracking a face.
 // Throws expcap::Error if the needed points are not finite.
 cv::Rect DlibBoxFromShape(const landmarks::Shape& shape_in_image);
+
+// The face's points for a tracker that lost it (track_video.h, Redetector): DetectNear the box of
+// its last shape, or DetectLargest when there is none (the first frame) or it is not finite.
+std::optional<landmarks::Shape> Redetect(FaceLandmarkDetector& detector, const cv::Mat& image,
+                                         const std::optional<landmarks::Shape>& last_in_image);
 
 }  // namespace expcap::tracking

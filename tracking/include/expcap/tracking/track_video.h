@@ -97,9 +97,12 @@ struct TrackVideoStats {
   double track_ms = 0, segment_ms = 0, redetect_ms = 0, refit_ms = 0;  // wall time per stage, total, ms
 };
 
-// Finds the face's 59 points in a frame (8-bit BGR), or nullopt: the re-detector (normally
-// FaceLandmarkDetector::DetectLargest), kept abstract so the tracker does not depend on it.
-using Redetector = std::function<std::optional<landmarks::Shape>(const cv::Mat& bgr)>;
+// Finds the face's 59 points in a frame (8-bit BGR), or nullopt: the re-detector, kept abstract so
+// the tracker does not depend on it. `last_in_image` is the track's last shape when the face was
+// lost (nullopt on the first frame): normally FaceLandmarkDetector::DetectNear(bgr,
+// DlibBoxFromShape(*last_in_image)), else DetectLargest.
+using Redetector = std::function<std::optional<landmarks::Shape>(
+    const cv::Mat& bgr, const std::optional<landmarks::Shape>& last_in_image)>;
 // Fits the face's 59 points in a frame given the current estimate (normally dlib's shape predictor
 // in DlibBoxFromShape(current)), or nullopt. It must depend on `current` only through
 // DlibBoxFromShape(current): the tracker reuses a fit started from a predicted shape when that
