@@ -255,7 +255,8 @@ void ExpectNearGivesWholePyramidsFace(const cv::Mat& bgr) {
     SCOPED_TRACE("expected box scaled by " + std::to_string(f));
     const cv::Point2d c(derived.x + 0.5 * derived.width, derived.y + 0.5 * derived.height);
     const int side = static_cast<int>(std::lround(f * derived.width));
-    const cv::Rect expected(static_cast<int>(c.x - 0.5 * side), static_cast<int>(c.y - 0.5 * side), side, side);
+    const cv::Rect expected(static_cast<int>(c.x - 0.5 * side), static_cast<int>(c.y - 0.5 * side),
+                            side, side);
     const auto near = SharedDetector().DetectNear(bgr, expected);
     ASSERT_TRUE(near.has_value());
     EXPECT_EQ(near->box, whole->box);

@@ -100,20 +100,20 @@ struct FaceLandmarkDetector::Impl {
     return *detector;
   }
 
-  // The HOG detector limited to its first `levels` pyramid levels (DetectNear), made once per count.
-  std::vector<std::pair<int, dlib::frontal_face_detector>> level_detectors;
-  dlib::frontal_face_detector& LevelDetector(int levels) {
-    for (auto& [n, d] : level_detectors) {
-      if (n == levels) return d;
+  // The HOG detector scanning one pyramid level, the picture it is given (DetectNear), made on
+  // its first use from the whole one.
+  std::optional<dlib::frontal_face_detector> one_level;
+  dlib::frontal_face_detector& OneLevelDetector() {
+    if (!one_level) {
+      const dlib::frontal_face_detector& full = Detector();
+      dlib::frontal_face_detector::image_scanner_type scanner;
+      scanner.copy_configuration(full.get_scanner());
+      scanner.set_max_pyramid_levels(1);
+      std::vector<dlib::frontal_face_detector::feature_vector_type> w;
+      for (unsigned long i = 0; i < full.num_detectors(); ++i) w.push_back(full.get_w(i));
+      one_level.emplace(scanner, full.get_overlap_tester(), w);
     }
-    const dlib::frontal_face_detector& full = Detector();
-    dlib::frontal_face_detector::image_scanner_type scanner;
-    scanner.copy_configuration(full.get_scanner());
-    scanner.set_max_pyramid_levels(static_cast<unsigned long>(levels));
-    std::vector<dlib::frontal_face_detector::feature_vector_type> w;
-    for (unsigned long i = 0; i < full.num_detectors(); ++i) w.push_back(full.get_w(i));
-    level_detectors.emplace_back(levels, dlib::frontal_face_detector(scanner, full.get_overlap_tester(), w));
-    return level_detectors.back().second;
+    return *one_level;
   }
 
   // The shape predictor on the full-resolution image, sub-pixel (shape_cascade.h).
@@ -206,7 +206,8 @@ std::optional<Detection> FaceLandmarkDetector::DetectNear(const cv::Mat& image,
   const cv::Mat scaled = ScaledGray(image, ScanScale(image));
   const double sx = static_cast<double>(scaled.cols) / image.cols;
   const double sy = static_cast<double>(scaled.rows) / image.rows;
-  const double side = std::sqrt(sx * sy) * std::sqrt(static_cast<double>(expected_box_in_image.area()));
+  const double side =
+      std::sqrt(sx * sy * static_cast<double>(expected_box_in_image.area()));  // scanned px
   std::optional<Detection> best;
   if (side >= 1.0) {
     // dlib's frontal detector reports a box of ~kNativeBoxSide px in the pyramid level it finds
@@ -216,12 +217,14 @@ std::optional<Detection> FaceLandmarkDetector::DetectNear(const cv::Mat& image,
     // detection's integer box in its level, mapped up those levels and rounded, is the box the
     // whole pyramid reports; then dlib's non-maximum suppression over the levels.
     const double per_level = std::log(6.0 / 5.0);
-    const int lo = std::max(0, static_cast<int>(std::floor(std::log(kNearSmallest * side / kNativeBoxSide) / per_level)));
-    const int hi = std::max(lo, static_cast<int>(std::ceil(std::log(kNearLargest * side / kNativeBoxSide) / per_level)));
+    const int lo = std::max(
+        0, static_cast<int>(std::floor(std::log(kNearSmallest * side / kNativeBoxSide) / per_level)));
+    const int hi = std::max(
+        lo, static_cast<int>(std::ceil(std::log(kNearLargest * side / kNativeBoxSide) / per_level)));
     const dlib::pyramid_down<6> pyr;
     const dlib::cv_image<unsigned char> view(scaled);
     dlib::array2d<unsigned char> level_picture, next;
-    dlib::frontal_face_detector& one_level = impl_->LevelDetector(1);
+    dlib::frontal_face_detector& one_level = impl_->OneLevelDetector();
     std::vector<dlib::rect_detection> found;
     for (int l = 0; l <= hi; ++l) {
       if (l == 1) pyr(view, level_picture);
@@ -248,7 +251,8 @@ std::optional<Detection> FaceLandmarkDetector::DetectNear(const cv::Mat& image,
     const dlib::test_box_overlap overlaps = impl_->Detector().get_overlap_tester();
     std::vector<dlib::rect_detection> dets;
     for (const auto& d : found) {
-      if (std::none_of(dets.begin(), dets.end(), [&](const auto& kept) { return overlaps(kept.rect, d.rect); })) {
+      const auto covers = [&](const dlib::rect_detection& kept) { return overlaps(kept.rect, d.rect); };
+      if (std::none_of(dets.begin(), dets.end(), covers)) {
         dets.push_back(d);
       }
     }
@@ -337,7 +341,7 @@ cv::Rect DlibBoxFromShape(const landmarks::Shape& s) {
 std::optional<landmarks::Shape> Redetect(FaceLandmarkDetector& detector, const cv::Mat& image,
                                          const std::optional<landmarks::Shape>& last_in_image) {
   const bool near = last_in_image && last_in_image->AllFinite() &&
-                    ((*last_in_image)[lm::kOuterEyeCornerRight] - (*last_in_image)[lm::kOuterEyeCornerLeft]).norm() > 1.0;
+                    last_in_image->InterOcularDistance() > 1.0;
   const auto found = near ? detector.DetectNear(image, DlibBoxFromShape(*last_in_image))
                           : detector.DetectLargest(image);
   if (!found) return std::nullopt;

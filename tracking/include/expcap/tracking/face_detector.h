@@ -69,9 +69,10 @@ class FaceLandmarkDetector {
   // The face nearest a box where one is expected (a lost track's last box, DlibBoxFromShape):
   // the detector scans only the pyramid levels at which faces of 0.8-1.5x that box's side are
   // found, on the same pyramid images DetectBoxes builds (dlib's own down-sampling, repeated), so
-  // such a face comes out with the box and score DetectBoxes gives it, at a
-  // fraction of the cost (~4x less for a face of ~200 px in a 480 px frame). The detection overlapping
-  // `expected_box_in_image` most; when none overlaps, DetectLargest on the whole pyramid.
+  // such a face comes out with the box and score DetectBoxes gives it, at a fraction of the cost
+  // (~1/3 for a face of ~250 px in a 480 px frame; bench/dlib_bench, detect-near). The detection
+  // overlapping `expected_box_in_image` most; when none overlaps, DetectLargest on the whole
+  // pyramid.
   std::optional<Detection> DetectNear(const cv::Mat& image, const cv::Rect& expected_box_in_image);
 
   const FaceDetectorOptions& options() const { return options_; }
