@@ -212,15 +212,17 @@ std::optional<Detection> FaceLandmarkDetector::DetectNear(const cv::Mat& image,
   if (side >= 1.0) {
     // dlib's frontal detector reports a box of ~kNativeBoxSide px in the pyramid level it finds
     // the face in; level l of pyramid_down<6> is (5/6)^l of the scanned picture. The levels that
-    // see faces of kNearSmallest-kNearLargest x the expected side are scanned, one at a time, on pictures made as
-    // dlib makes them (pyramid_down<6> of the previous level; none under 64 px, as dlib), so each
-    // detection's integer box in its level, mapped up those levels and rounded, is the box the
-    // whole pyramid reports; then dlib's non-maximum suppression over the levels.
-    const double per_level = std::log(6.0 / 5.0);
-    const int lo = std::max(
-        0, static_cast<int>(std::floor(std::log(kNearSmallest * side / kNativeBoxSide) / per_level)));
-    const int hi = std::max(
-        lo, static_cast<int>(std::ceil(std::log(kNearLargest * side / kNativeBoxSide) / per_level)));
+    // see faces of kNearSmallest-kNearLargest x the expected side are scanned, one at a time, on
+    // pictures made as dlib makes them (pyramid_down<6> of the previous level; none under 64 px,
+    // as dlib), so each detection's integer box in its level, mapped up those levels and
+    // rounded, is the box the whole pyramid reports; then dlib's non-maximum suppression over
+    // the levels (best score first, dropping what overlaps a kept box).
+    // The pyramid level at which dlib finds a face of this side (scanned picture px).
+    const auto level_of = [](double face_side) {
+      return std::log(face_side / kNativeBoxSide) / std::log(6.0 / 5.0);
+    };
+    const int lo = std::max(0, static_cast<int>(std::floor(level_of(kNearSmallest * side))));
+    const int hi = std::max(lo, static_cast<int>(std::ceil(level_of(kNearLargest * side))));
     const dlib::pyramid_down<6> pyr;
     const dlib::cv_image<unsigned char> view(scaled);
     dlib::array2d<unsigned char> level_picture, next;
@@ -251,10 +253,10 @@ std::optional<Detection> FaceLandmarkDetector::DetectNear(const cv::Mat& image,
     const dlib::test_box_overlap overlaps = impl_->Detector().get_overlap_tester();
     std::vector<dlib::rect_detection> dets;
     for (const auto& d : found) {
-      const auto covers = [&](const dlib::rect_detection& kept) { return overlaps(kept.rect, d.rect); };
-      if (std::none_of(dets.begin(), dets.end(), covers)) {
-        dets.push_back(d);
-      }
+      const auto covers = [&](const dlib::rect_detection& kept) {
+        return overlaps(kept.rect, d.rect);
+      };
+      if (std::none_of(dets.begin(), dets.end(), covers)) dets.push_back(d);
     }
     const auto boxes = BoxesInImage(dets, sx, sy);
     double best_overlap = 0.0;
