@@ -128,6 +128,70 @@ TEST(ShapeConstraint, CutToALargerFaceIsLost) {
   }
 }
 
+// A head that comes towards the camera and goes back (the face's size swings between 0.6x and
+// 1.4x of its size at rest; the first frame is wherever the swing's phase puts it): the
+// stabilised frame scales every image to the first frame's size, so the first-frame templates
+// match at any of these sizes, and the track is not lost because the face is smaller or larger
+// than it was (BlockTrackerOptions::max_scale_change; cap12_edit's face shrinks to 0.7x of its
+// first frame's for most of the clip: with the old bound of 1.4x either way it was lost and
+// re-detected 51 times). Blocks alone from the true first frame, so only the loss rules and the
+// matching are tested.
+TEST(ShapeConstraint, FaceComingCloserAndGoingAwayStaysTracked) {
+  samples::ClipOptions o;
+  o.expression = samples::Expression::kHappiness;
+  o.width = 400;
+  o.height = 360;
+  o.iod_px = 60;
+  o.frames = 100;
+  o.head.scale = 0.3;
+  o.head.period_s = 3;  // the size's swing takes 1.7 x period_s = 5.1 s: up to 1.5 % a frame
+  o.head.translation_px = 6;
+  o.head.rotation_deg = 3;
+  o.noise_sigma = 2;
+  for (uint64_t seed : {31, 32, 33, 34, 35, 36}) {
+    o.seed = seed;
+    const samples::ClipGenerator gen(
+        samples::MakePerson(static_cast<int>(seed), 4000 + seed, 60.0), o);
+    const double iod0 = gen.TruthInImage(0).InterOcularDistance();
+    double smallest = 1e9, largest = 0;
+    for (int k = 0; k < gen.num_frames(); ++k) {
+      const double r = gen.TruthInImage(k).InterOcularDistance() / iod0;
+      smallest = std::min(smallest, r);
+      largest = std::max(largest, r);
+    }
+    // The clip goes past the old bound (1 / 1.4 or 1.4) on at least one side.
+    ASSERT_TRUE(smallest < 1 / 1.45 || largest > 1.45) << smallest << " " << largest;
+    for (double bound : {BlockTrackerOptions{}.max_scale_change, 0.4}) {
+      BlockTrackerOptions options;
+      options.max_scale_change = bound;
+      BlockTracker tracker(options);
+      tracker.Start(gen.RenderFrame(0), gen.TruthInImage(0));
+      int tracked = 1;
+      double sum = 0, worst = 0;
+      for (int k = 1; k < gen.num_frames(); ++k) {
+        const TrackStep step = tracker.Track(gen.RenderFrame(k));
+        if (!step.success) break;
+        ++tracked;
+        const double e = landmarks::NormalizedMeanError(step.shape_in_image, gen.TruthInImage(k));
+        sum += e;
+        worst = std::max(worst, e);
+      }
+      std::printf("seed %d, face %.2fx-%.2fx its first size, bound %.1f: %d of %d frames tracked, "
+                  "mean NME %.2f%%, worst %.2f%%\n",
+                  static_cast<int>(seed), smallest, largest, bound, tracked, gen.num_frames(),
+                  100 * sum / std::max(1, tracked - 1), 100 * worst);
+      if (bound == BlockTrackerOptions{}.max_scale_change) {
+        EXPECT_EQ(tracked, gen.num_frames()) << "seed " << seed;
+        // (Person 32's error is 2.2 % from the start, before the face is 1.4x its size.)
+        EXPECT_LT(sum / (tracked - 1), 0.025) << "seed " << seed;
+        EXPECT_LT(worst, 0.05) << "seed " << seed;
+      } else {
+        EXPECT_LT(tracked, gen.num_frames()) << "seed " << seed << ": the old bound loses it";
+      }
+    }
+  }
+}
+
 // A fused track (dlib's fit on every frame) from the true first frame: per frame the NME, or
 // -1 when the frame was lost.
 std::vector<double> Fused(const samples::ClipGenerator& gen, const TrackVideoOptions& options,

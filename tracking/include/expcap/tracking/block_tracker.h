@@ -113,12 +113,17 @@ struct BlockTrackerOptions {
   // own appearance; the previous-frame ones would follow anything) below lost_first_ncc, both
   // eye-corner NCCs below lost_reference_ncc,
   // more than max_outside of an eye-corner window outside the image, or the stabilising scale
-  // more than max_scale_change (ratio - 1) away from the first frame's...
+  // more than max_scale_change (ratio - 1) away from the first frame's (the stabilised frame
+  // brings every image to the first frame's size, so the first-frame templates match a face half
+  // or twice as large: generated faces swinging 0.54x-1.82x tracked on every frame, test
+  // ShapeConstraint.FaceComingCloserAndGoingAwayStaysTracked; with 0.4 cap12_edit, whose face is
+  // 0.7x its first size for most of the clip, was lost and re-detected 57 times, now 6, with the
+  // same accuracy against dlib per frame)...
   double lost_mean_ncc = 0.3;
   double lost_first_ncc = 0.5;
   double lost_reference_ncc = 0.3;
   double max_outside = 0.4;
-  double max_scale_change = 0.4;
+  double max_scale_change = 1.0;
   // ... or the eye corners' distance changed by more than this ratio - 1 since the previous frame:
   // a head does not come a quarter closer to the camera in one frame, a cut in an edited clip
   // does (lp_d14 frame 387 went 13.7 % from dlib per frame with the shape constraint when it
