@@ -2,6 +2,7 @@
 // (skipped without shared/data), on images without a face, and the error paths; plus the
 // colour segmentation of paper 6.1 step 1 checked against dlib's face box on real frames.
 #include "expcap/tracking/face_detector.h"
+#include "expcap/tracking/shape_cascade.h"
 
 #include <fstream>
 #include <random>
@@ -12,6 +13,7 @@
 #include "expcap/base/error.h"
 #include "expcap/capture/skin_segmentation.h"
 #include "expcap/capture/video_reader.h"
+#include "expcap/landmarks/formats.h"
 #include "expcap/landmarks/scheme.h"
 #include "expcap/samples/synthetic.h"
 #include "test_support.h"
@@ -127,6 +129,23 @@ TEST(FaceDetector, RefitInDetectionBoxReproducesShape) {
     EXPECT_GT(IoU(derived, d->box), 0.55);
     EXPECT_LT(lm::NormalizedMeanError(SharedDetector().Refit(frame.bgr, derived).shape_in_image,
                                       d->shape_in_image), 0.06);
+  }
+}
+
+// DlibBoxFromShape is the box in which the predictor's own starting shape (its mean shape) lies
+// on the face's eye corners and nose: the mean shape put into a box gives that box back,
+// whatever the box's size and place.
+TEST(FaceDetector, BoxPointsAreThePredictorsMeanShape) {
+  const auto model = ShapeCascade::Load(FaceDetectorOptions{}.model_path);
+  const std::vector<float>& mean = model->mean_shape();
+  ASSERT_EQ(mean.size(), 2u * lm::kNumIbugPoints);
+  for (const cv::Rect box : {cv::Rect(10, 20, 101, 101), cv::Rect(-30, 5, 250, 250),
+                             cv::Rect(300, 200, 61, 61)}) {
+    std::vector<Eigen::Vector2d> ibug(lm::kNumIbugPoints);
+    for (size_t i = 0; i < ibug.size(); ++i) {
+      ibug[i] = {box.x + mean[2 * i] * (box.width - 1), box.y + mean[2 * i + 1] * (box.height - 1)};
+    }
+    EXPECT_EQ(DlibBoxFromShape(lm::ShapeFromIbug68(ibug)), box);
   }
 }
 

@@ -258,6 +258,68 @@ TEST(ShapeConstraint, FitOffsetFollowsTheFitsErrorWhereTheBlocksMatchTheirFirstF
   EXPECT_LT(sum_follow, 0.85 * sum_fixed);
 }
 
+// `expcap track --init auto` on a surprised face (brows up, mouth wide open) that talks, blinks
+// and turns 20 degrees out of plane, as bench/compare.sh generates them (640x480, IOD 100 px,
+// 150 frames), against dlib's detector and predictor on every frame: the fit on every frame
+// starts from the box of the track's points (DlibBoxFromShape), and the predictor's output
+// follows its box. With a box from the outer eye corners' distance (until session 9) the box
+// shrank with the turn, the fit with it, and the next box with the fit: person 0's chin went
+// into the mouth, 13 frames over 10 % from dlib per frame (worst 17.9 %, mean 4.31 %; person 2
+// mean 3.73 %); with the box of the mean shape on the eyes and nose: 0 frames (worst 9.7 %, mean
+// 2.46 %; person 2 3.18 %).
+TEST(ShapeConstraint, AutoTrackOfASurprisedTalkingTurningFaceStaysWithDlibPerFrame) {
+  FaceLandmarkDetector detector;
+  for (int person_id : {0, 2}) {
+    samples::ClipOptions o;
+    o.expression = samples::Expression::kSurprise;
+    o.width = 640;
+    o.height = 480;
+    o.frames = 150;
+    o.iod_px = 100;
+    o.head.translation_px = 10;
+    o.head.rotation_deg = 4;
+    o.head.scale = 0.03;
+    o.lighting_drift = 0.3;
+    o.noise_sigma = 2;
+    o.yaw_deg = 20;
+    o.blink_every_s = 2;
+    o.talk = 0.15;
+    o.motion_blur = 0.5;
+    const samples::ClipGenerator gen(samples::MakePerson(person_id, 1), o);
+    testing::GeneratorSource source(gen);
+    const landmarks::ShapeSequence track = TrackVideo(
+        source, std::nullopt,
+        [&](const cv::Mat& bgr, const std::optional<landmarks::Shape>& last) {
+          return Redetect(detector, bgr, last);
+        },
+        TrackVideoOptions{}, {}, {}, nullptr,
+        [&](const cv::Mat& bgr, const landmarks::Shape& current) -> std::optional<landmarks::Shape> {
+          return detector.Refit(bgr, DlibBoxFromShape(current)).shape_in_image;
+        });
+    ASSERT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
+    int compared = 0, over = 0;
+    double sum = 0, worst = 0;
+    std::optional<cv::Rect> last_box;  // dlib per frame; DetectNear finds the whole pyramid's face
+    for (const auto& r : track.frames) {
+      const cv::Mat bgr = gen.RenderFrame(static_cast<int>(r.frame_index));
+      const auto d = last_box ? detector.DetectNear(bgr, *last_box) : detector.DetectLargest(bgr);
+      if (d) last_box = d->box;
+      if (!d || !r.success) continue;
+      const double e = landmarks::NormalizedMeanError(r.shape, d->shape_in_image);
+      ++compared;
+      sum += e;
+      worst = std::max(worst, e);
+      over += e > 0.10;
+    }
+    std::printf("person %d surprise, --init auto vs dlib per frame: %d frames, mean %.2f%%, worst "
+                "%.2f%%, %d over 10%%\n",
+                person_id, compared, 100 * sum / std::max(1, compared), 100 * worst, over);
+    EXPECT_GT(compared, 140);
+    EXPECT_EQ(over, 0) << "person " << person_id;
+    EXPECT_LT(sum / compared, 0.035) << "person " << person_id;
+  }
+}
+
 TEST(ShapeConstraint, BadOptionsAreRefused) {
   BlockTrackerOptions o;
   o.shape_tolerance_iod = -0.01;

@@ -1,6 +1,7 @@
 #include "expcap/tracking/face_detector.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <optional>
@@ -23,10 +24,27 @@ namespace {
 
 namespace lm = expcap::landmarks;
 
-// DlibBoxFromShape's relation (see there), in units of the inter-ocular distance.
-constexpr double kDlibBoxSidePerIod = 1.68;
-constexpr double kDlibBoxOffsetXPerIod = 0.01;
-constexpr double kDlibBoxOffsetYPerIod = 0.01;
+// DlibBoxFromShape's points: the outer and inner eye corners and the nose (bridge to base),
+// which neither the mouth, nor the brows, nor a turn of the head move much relative to each
+// other; and where dlib's 68-point predictor (shape_predictor_68_face_landmarks.dat) places them
+// in the unit square of a detector box: its mean shape, the starting shape of every fit
+// (iBUG points 36, 39, 42, 45, 27, 29-35; test FaceDetector.BoxPointsAreThePredictorsMeanShape).
+struct BoxPoint {
+  int expcap_index;
+  double x, y;  // in the box's unit square
+};
+constexpr std::array<BoxPoint, 12> kBoxPoints = {{{lm::kOuterEyeCornerLeft, 0.213870, 0.315571},
+                                                  {lm::kInnerEyeCornerLeft, 0.379375, 0.327564},
+                                                  {lm::kInnerEyeCornerRight, 0.620667, 0.327560},
+                                                  {lm::kOuterEyeCornerRight, 0.786169, 0.315570},
+                                                  {27, 0.500021, 0.305547},
+                                                  {28, 0.500015, 0.465222},
+                                                  {29, 0.500011, 0.547027},
+                                                  {30, 0.404506, 0.602343},
+                                                  {31, 0.450375, 0.619234},
+                                                  {32, 0.500013, 0.633663},
+                                                  {33, 0.549654, 0.619236},
+                                                  {34, 0.595526, 0.602348}}};
 // Side of the boxes dlib's frontal face detector reports in the pyramid level where it finds a face
 // (its 80x80-pixel window less the padding), pixels of that level: 73 on every face of the tests'
 // real and generated frames (DetectNear).
@@ -323,21 +341,38 @@ Detection FaceLandmarkDetector::Refit(const cv::Mat& image, const cv::Rect& box_
 // Measured on every 15th frame of the 7 clips in shared/data/videos (~310 detections): side/IOD
 // 1.68 (sd 0.14), centre offset (0.01, 0.01) IOD (sd 0.04, 0.07).
 cv::Rect DlibBoxFromShape(const landmarks::Shape& s) {
-  const Eigen::Vector2d eye_l = s[lm::kOuterEyeCornerLeft], eye_r = s[lm::kOuterEyeCornerRight];
-  const Eigen::Vector2d nose = s[lm::kNoseBottom];
-  const Eigen::Vector2d mouth =
-      0.5 * (s[lm::kMouthCornerLeft] + s[lm::kMouthCornerRight]);
-  Require(eye_l.allFinite() && eye_r.allFinite() && nose.allFinite() && mouth.allFinite(),
-          "face box from points: eye corners, nose bottom and mouth corners must be finite");
-  const double iod = (eye_r - eye_l).norm();
-  Require(iod > 1.0, "face box from points: outer eye corners coincide (inter-ocular distance " +
-                         std::to_string(iod) + " px)");
-  const Eigen::Vector2d centre = (eye_l + eye_r + nose + mouth) / 4.0;
-  const double side = kDlibBoxSidePerIod * iod;
-  const double cx = centre.x() + kDlibBoxOffsetXPerIod * iod;
-  const double cy = centre.y() + kDlibBoxOffsetYPerIod * iod;
-  return cv::Rect(static_cast<int>(std::lround(cx - side / 2)), static_cast<int>(std::lround(cy - side / 2)),
-                  static_cast<int>(std::lround(side)), static_cast<int>(std::lround(side)));
+  // The box whose mean shape lies best on the face's box points: least squares over a scale and
+  // a translation, the scale taken with the face's in-plane rotation (|sum of the complex
+  // products| / sum of squares), so a tilted face keeps its size. The predictor's output follows
+  // its box; a box from the outer eye corners' distance alone (1.68 IOD, until session 9) shrank
+  // with a turn of the head (cos 20 deg) and moved with an opening mouth, and the fits from it
+  // shrank the face further: generated surprised, talking, turning faces went 18 % IOD from dlib
+  // per frame, their chin into the mouth (bench/README.md).
+  Eigen::Vector2d mean_in_box = Eigen::Vector2d::Zero(), mean_in_image = Eigen::Vector2d::Zero();
+  for (const BoxPoint& p : kBoxPoints) {
+    Require(s[p.expcap_index].allFinite(),
+            "face box from points: eye corners and nose points must be finite");
+    mean_in_box += Eigen::Vector2d(p.x, p.y);
+    mean_in_image += s[p.expcap_index];
+  }
+  mean_in_box /= static_cast<double>(kBoxPoints.size());
+  mean_in_image /= static_cast<double>(kBoxPoints.size());
+  double dot = 0.0, cross = 0.0, norm2 = 0.0;
+  for (const BoxPoint& p : kBoxPoints) {
+    const Eigen::Vector2d a = Eigen::Vector2d(p.x, p.y) - mean_in_box;
+    const Eigen::Vector2d b = s[p.expcap_index] - mean_in_image;
+    dot += a.dot(b);
+    cross += a.x() * b.y() - a.y() * b.x();
+    norm2 += a.squaredNorm();
+  }
+  const double side = std::hypot(dot, cross) / norm2;  // pixels
+  Require(side > 2.0, "face box from points: eye corners and nose coincide (box side " +
+                          std::to_string(side) + " px)");
+  // dlib maps the unit square onto the box's first and last pixels (width - 1 apart).
+  const Eigen::Vector2d corner = mean_in_image - side * mean_in_box;
+  const int width = static_cast<int>(std::lround(side)) + 1;
+  return cv::Rect(static_cast<int>(std::lround(corner.x())), static_cast<int>(std::lround(corner.y())),
+                  width, width);
 }
 
 std::optional<landmarks::Shape> Redetect(FaceLandmarkDetector& detector, const cv::Mat& image,

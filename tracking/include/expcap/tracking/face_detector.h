@@ -86,9 +86,10 @@ class FaceLandmarkDetector {
 };
 
 // A box in the convention of dlib's face detector for a face with these points (image pixels):
-// derived from the eye, nose and mouth positions with the average box-to-points relation of the
-// detector, so that Refit(image, DlibBoxFromShape(previous_shape)) keeps tracking a face.
-// Throws expcap::Error if the needed points are not finite.
+// the box in which the predictor's mean shape (its starting shape) lies best on the face's eye
+// corners and nose, so that Refit(image, DlibBoxFromShape(previous_shape)) keeps tracking a face
+// whatever its mouth, brows or turn do. Throws expcap::Error if those points are not finite or
+// coincide.
 cv::Rect DlibBoxFromShape(const landmarks::Shape& shape_in_image);
 
 // The face's points for a tracker that lost it (track_video.h, Redetector): DetectNear the box of

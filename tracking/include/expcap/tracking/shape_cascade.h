@@ -58,6 +58,9 @@ class ShapeCascade {
 
   int num_parts() const { return num_parts_; }
   int num_levels() const { return static_cast<int>(levels_.size()); }
+  // The starting shape of every fit: x0, y0, x1, ... in the unit square that dlib maps onto the
+  // box's first and last pixels.
+  const std::vector<float>& mean_shape() const { return mean_; }
 
   // The whole cascade from the model's mean shape in `box` (image pixels, dlib's detector
   // convention): dlib's shape_predictor(image, box) before its rounding to whole pixels.
