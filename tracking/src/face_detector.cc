@@ -336,10 +336,6 @@ Detection FaceLandmarkDetector::Refit(const cv::Mat& image, const cv::Rect& box_
   return d;
 }
 
-// Average relation between dlib's detector box and the points: box centre = mean of the outer eye
-// corners, nose bottom and mouth centre + offset * IOD, side = factor * IOD, IOD = |p35 - p44|.
-// Measured on every 15th frame of the 7 clips in shared/data/videos (~310 detections): side/IOD
-// 1.68 (sd 0.14), centre offset (0.01, 0.01) IOD (sd 0.04, 0.07).
 cv::Rect DlibBoxFromShape(const landmarks::Shape& s) {
   // The box whose mean shape lies best on the face's box points: least squares over a scale and
   // a translation, the scale taken with the face's in-plane rotation (|sum of the complex
