@@ -122,9 +122,9 @@ TEST(FaceDetector, RefitInDetectionBoxReproducesShape) {
                          d->box.y + static_cast<int>(shift(rng) * d->box.height), d->box.width, d->box.height);
     const Detection near = SharedDetector().Refit(frame.bgr, moved);
     EXPECT_LT(lm::NormalizedMeanError(near.shape_in_image, d->shape_in_image), 0.06);
-    // The box derived from the points is close to the detector's (average relation: sd of the
-    // side ~8%), and refitting in it returns nearly the same points, which is what tracking by
-    // refit relies on.
+    // The box derived from the points (the mean shape laid on the eye corners and nose) is close
+    // to the detector's (its side 0.94-1.05x the detector's on average per clip, sd ~7 %), and
+    // refitting in it returns nearly the same points, which is what tracking by refit relies on.
     const cv::Rect derived = DlibBoxFromShape(d->shape_in_image);
     EXPECT_GT(IoU(derived, d->box), 0.55);
     EXPECT_LT(lm::NormalizedMeanError(SharedDetector().Refit(frame.bgr, derived).shape_in_image,
