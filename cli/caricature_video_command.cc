@@ -57,9 +57,9 @@ landmarks::ShapeSequence TrackWholeVideo(const std::string& video, const std::st
                                             const std::optional<landmarks::Shape>& last) {
     return tracking::Redetect(get_detector(), bgr, last);
   };
-  const tracking::Refitter refit = [&](const cv::Mat& bgr, const landmarks::Shape& current)
+  const tracking::Refitter refit = [&](const cv::Mat& bgr, const cv::Rect& box)
       -> std::optional<landmarks::Shape> {
-    return get_detector().Refit(bgr, tracking::DlibBoxFromShape(current)).shape_in_image;
+    return get_detector().Refit(bgr, box).shape_in_image;
   };
   landmarks::ShapeSequence track =
       tracking::TrackVideo(*source, first, redetect, {}, {}, progress, nullptr, refit);

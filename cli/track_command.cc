@@ -212,11 +212,11 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
       if (d == nullptr) return std::nullopt;
       return tracking::Redetect(*d, bgr, last);
     };
-    const tracking::Refitter refit = [&](const cv::Mat& bgr, const landmarks::Shape& current)
+    const tracking::Refitter refit = [&](const cv::Mat& bgr, const cv::Rect& box)
         -> std::optional<landmarks::Shape> {
       tracking::FaceLandmarkDetector* d = get_detector(false);
       if (d == nullptr) return std::nullopt;
-      return d->Refit(bgr, tracking::DlibBoxFromShape(current)).shape_in_image;
+      return d->Refit(bgr, box).shape_in_image;
     };
     const tracking::FrameObserver observer = [&](const capture::Frame& frame,
                                                  const landmarks::FrameRecord& r) {

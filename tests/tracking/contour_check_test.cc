@@ -65,7 +65,7 @@ TEST(ContourCheck, FoldedFitsAreNeverWrittenAndTheBlocksRepairThem) {
   ASSERT_FALSE(lm::FindContourCrossings(FoldMouth(gen.TruthInImage(0))).empty());
   // Truth as the fit, folded on frames 8-10.
   int calls = 0;
-  const Refitter refit = [&](const cv::Mat&, const lm::Shape&) -> std::optional<lm::Shape> {
+  const Refitter refit = [&](const cv::Mat&, const cv::Rect&) -> std::optional<lm::Shape> {
     const int k = ++calls;  // fits run every frame: call k is frame k
     const lm::Shape truth = gen.TruthInImage(k);
     return k >= 8 && k <= 10 ? FoldMouth(truth) : truth;
@@ -88,7 +88,7 @@ TEST(ContourCheck, FoldedFitsAreNeverWrittenAndTheBlocksRepairThem) {
 TEST(ContourCheck, NoSoundShapeMeansFailedFramesNotFoldedOnes) {
   const samples::ClipGenerator gen = Clip();
   int calls = 0;
-  const Refitter refit = [&](const cv::Mat&, const lm::Shape&) -> std::optional<lm::Shape> {
+  const Refitter refit = [&](const cv::Mat&, const cv::Rect&) -> std::optional<lm::Shape> {
     return FoldMouth(gen.TruthInImage(++calls));
   };
   // Folded first points: without the shape model the blocks follow them, the fits are folded
@@ -114,7 +114,7 @@ TEST(ContourCheck, NoSoundShapeMeansFailedFramesNotFoldedOnes) {
 TEST(ContourCheck, SoundTrackIsLeftAlone) {
   const samples::ClipGenerator gen = Clip();
   int calls = 0;
-  const Refitter refit = [&](const cv::Mat&, const lm::Shape&) -> std::optional<lm::Shape> {
+  const Refitter refit = [&](const cv::Mat&, const cv::Rect&) -> std::optional<lm::Shape> {
     return gen.TruthInImage(++calls);
   };
   const TrackRun r = TrackWith(gen, gen.TruthInImage(0), refit);

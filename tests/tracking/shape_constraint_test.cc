@@ -199,8 +199,8 @@ std::vector<double> Fused(const samples::ClipGenerator& gen, const TrackVideoOpt
   testing::GeneratorSource source(gen);
   const landmarks::ShapeSequence track = TrackVideo(
       source, gen.TruthInImage(0), {}, options, {}, {}, nullptr,
-      [&](const cv::Mat& bgr, const landmarks::Shape& current) -> std::optional<landmarks::Shape> {
-        return detector.Refit(bgr, DlibBoxFromShape(current)).shape_in_image;
+      [&](const cv::Mat& bgr, const cv::Rect& box) -> std::optional<landmarks::Shape> {
+        return detector.Refit(bgr, box).shape_in_image;
       });
   EXPECT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
   std::vector<double> nme;
@@ -293,8 +293,8 @@ TEST(ShapeConstraint, AutoTrackOfASurprisedTalkingTurningFaceStaysWithDlibPerFra
           return Redetect(detector, bgr, last);
         },
         TrackVideoOptions{}, {}, {}, nullptr,
-        [&](const cv::Mat& bgr, const landmarks::Shape& current) -> std::optional<landmarks::Shape> {
-          return detector.Refit(bgr, DlibBoxFromShape(current)).shape_in_image;
+        [&](const cv::Mat& bgr, const cv::Rect& box) -> std::optional<landmarks::Shape> {
+          return detector.Refit(bgr, box).shape_in_image;
         });
     ASSERT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
     int compared = 0, over = 0;
@@ -318,6 +318,68 @@ TEST(ShapeConstraint, AutoTrackOfASurprisedTalkingTurningFaceStaysWithDlibPerFra
     EXPECT_EQ(over, 0) << "person " << person_id;
     EXPECT_LT(sum / compared, 0.035) << "person " << person_id;
   }
+}
+
+// A still face (no head motion, neutral, sensor noise only) tracked with `--init auto`: its
+// points should not move. dlib's points follow their box, so a fit box that moves by a pixel with
+// the blocks' noise moves the fused points with it; held while the points stay within
+// fit_box_hold_iod, the box leaves the fits only the image's noise. Jitter = mean frame-to-frame
+// motion of the 59 points over the IOD.
+TEST(ShapeConstraint, HeldFitBoxSteadiesAStillFace) {
+  FaceLandmarkDetector detector;
+  double sum_held = 0, sum_free = 0;
+  for (int person_id = 0; person_id < 3; ++person_id) {
+    samples::ClipOptions o;
+    o.expression = samples::Expression::kNeutral;
+    o.width = 400;
+    o.height = 320;
+    o.iod_px = 70;
+    o.frames = 50;
+    o.noise_sigma = 3;
+    o.seed = 60 + static_cast<uint64_t>(person_id);
+    const samples::ClipGenerator gen(
+        samples::MakePerson(person_id, 700 + static_cast<uint64_t>(person_id), 70.0), o);
+    double jitter[2] = {0, 0};
+    for (int held = 0; held < 2; ++held) {
+      TrackVideoOptions options;
+      if (!held) options.fit_box_hold_iod = 0;
+      testing::GeneratorSource source(gen);
+      const landmarks::ShapeSequence track = TrackVideo(
+          source, std::nullopt,
+          [&](const cv::Mat& bgr, const std::optional<landmarks::Shape>& last) {
+            return Redetect(detector, bgr, last);
+          },
+          options, {}, {}, nullptr,
+          [&](const cv::Mat& bgr, const cv::Rect& box) -> std::optional<landmarks::Shape> {
+            return detector.Refit(bgr, box).shape_in_image;
+          });
+      ASSERT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
+      // bench/vs_reference.py's jitter: the second difference of the stable points (eye corners,
+      // nose bottom, top of the nose bridge) over the IOD.
+      constexpr int kStable[] = {35, 38, 41, 44, 32, 27};
+      int n = 0;
+      for (size_t k = 1; k + 1 < track.frames.size(); ++k) {
+        const auto& a = track.frames[k - 1];
+        const auto& b = track.frames[k];
+        const auto& c = track.frames[k + 1];
+        if (!a.success || !b.success || !c.success) continue;
+        double d = 0;
+        for (int i : kStable) d += (b.shape[i] - 0.5 * (a.shape[i] + c.shape[i])).norm();
+        jitter[held] += d / 6 / gen.TruthInImage(static_cast<int>(k)).InterOcularDistance();
+        ++n;
+      }
+      ASSERT_GT(n, 40);
+      jitter[held] /= n;
+    }
+    std::printf("person %d still: jitter %.3f%% IOD with the box held, %.3f%% without\n",
+                person_id, 100 * jitter[1], 100 * jitter[0]);
+    EXPECT_LT(jitter[1], jitter[0]) << "person " << person_id;
+    sum_held += jitter[1];
+    sum_free += jitter[0];
+  }
+  // Measured: 0.269 / 0.400 / 0.842 % held, 0.364 / 0.418 / 0.959 % not (the real clips' still
+  // stretches: cap13 0.248 -> 0.231 %, lp_d6 0.320 -> 0.277 %, tracking/README.md).
+  EXPECT_LT(sum_held, 0.9 * sum_free);
 }
 
 TEST(ShapeConstraint, BadOptionsAreRefused) {

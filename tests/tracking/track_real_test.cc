@@ -41,8 +41,8 @@ TEST(TrackReal, Cap13AgreesWithDlibPerFrame) {
         return Redetect(detector, bgr, last);
       },
       options, {}, {}, &stats,
-      [&](const cv::Mat& bgr, const landmarks::Shape& current) -> std::optional<landmarks::Shape> {
-        return detector.Refit(bgr, DlibBoxFromShape(current)).shape_in_image;
+      [&](const cv::Mat& bgr, const cv::Rect& box) -> std::optional<landmarks::Shape> {
+        return detector.Refit(bgr, box).shape_in_image;
       });
   ASSERT_EQ(static_cast<int64_t>(track.frames.size()), kFrames);
   auto again = capture::VideoReader::Open(video);
@@ -110,8 +110,8 @@ landmarks::ShapeSequence TrackSlice(const std::filesystem::path& video, FaceLand
         return Redetect(detector, image, last);
       },
       TrackVideoOptions{}, {}, {}, nullptr,
-      [&](const cv::Mat& image, const landmarks::Shape& current) -> std::optional<landmarks::Shape> {
-        return detector.Refit(image, DlibBoxFromShape(current)).shape_in_image;
+      [&](const cv::Mat& image, const cv::Rect& box) -> std::optional<landmarks::Shape> {
+        return detector.Refit(image, box).shape_in_image;
       });
 }
 

@@ -30,8 +30,8 @@ Score TrackAndScore(const samples::ClipGenerator& gen, const TrackVideoOptions& 
   TrackVideoStats stats;
   const landmarks::ShapeSequence track = TrackVideo(
       source, gen.TruthInImage(0), {}, options, {}, {}, &stats,
-      [&](const cv::Mat& bgr, const landmarks::Shape& current) -> std::optional<landmarks::Shape> {
-        return detector.Refit(bgr, DlibBoxFromShape(current)).shape_in_image;
+      [&](const cv::Mat& bgr, const cv::Rect& box) -> std::optional<landmarks::Shape> {
+        return detector.Refit(bgr, box).shape_in_image;
       });
   EXPECT_GT(stats.refits, 0);  // the default re-anchoring really ran
   Score s;
@@ -98,9 +98,9 @@ TEST(TrackSynthetic, TwoThreadsTrackEqualsOneThread) {
   FaceLandmarkDetector detector;
   const samples::ClipGenerator gen(samples::MakePerson(1, 1001, 80.0),
                                    SmallClip(samples::Expression::kSurprise, 8));
-  const Refitter refit = [&](const cv::Mat& image, const landmarks::Shape& current)
+  const Refitter refit = [&](const cv::Mat& image, const cv::Rect& box)
       -> std::optional<landmarks::Shape> {
-    return detector.Refit(image, DlibBoxFromShape(current)).shape_in_image;
+    return detector.Refit(image, box).shape_in_image;
   };
   std::vector<landmarks::ShapeSequence> tracks;
   std::vector<TrackVideoStats> stats(2);

@@ -59,19 +59,43 @@ bool InsideMask(const cv::Mat& mask, const Eigen::Vector2d& p) {
   return mask.at<uint8_t>(y, x) != 0;
 }
 
-// Whether two shapes give the Refitter nearly the same start: their face boxes
-// (DlibBoxFromShape, whole pixels) differ by at most `tolerance_px` in each edge.
-bool SameFaceBox(const landmarks::Shape& a, const landmarks::Shape& b, double tolerance_iod) {
-  try {
-    const double tolerance_px = tolerance_iod * b.InterOcularDistance();
-    const cv::Rect p = DlibBoxFromShape(a), q = DlibBoxFromShape(b);
-    return std::abs(p.x - q.x) <= tolerance_px && std::abs(p.y - q.y) <= tolerance_px &&
-           std::abs(p.br().x - q.br().x) <= tolerance_px &&
-           std::abs(p.br().y - q.br().y) <= tolerance_px;
-  } catch (const Error&) {
-    return false;  // no box (points not finite, eyes coinciding): never reuse
-  }
+// Whether two boxes give the Refitter nearly the same start: every edge within `tolerance_px`.
+bool EdgesWithin(const cv::Rect& p, const cv::Rect& q, double tolerance_px) {
+  return std::abs(p.x - q.x) <= tolerance_px && std::abs(p.y - q.y) <= tolerance_px &&
+         std::abs(p.br().x - q.br().x) <= tolerance_px &&
+         std::abs(p.br().y - q.br().y) <= tolerance_px;
 }
+
+// The box the fits start from (TrackVideoOptions::fit_box_hold_iod): the last one used, held while
+// the face box of the points stays within the hold; nullopt when the points give no box (not
+// finite, eyes coinciding: no fit).
+class FitBox {
+ public:
+  explicit FitBox(double hold_iod) : hold_iod_(hold_iod) {}
+  // The points' own box (DlibBoxFromShape), or nullopt.
+  static std::optional<cv::Rect> Of(const landmarks::Shape& shape) {
+    try {
+      return DlibBoxFromShape(shape);
+    } catch (const Error&) {
+      return std::nullopt;
+    }
+  }
+  // `also`: another box that may be held (the early fit's, when the blocks' points are near it).
+  std::optional<cv::Rect> For(const landmarks::Shape& shape,
+                              const std::optional<cv::Rect>& also = std::nullopt) const {
+    const std::optional<cv::Rect> box = Of(shape);
+    if (!box) return std::nullopt;
+    const double hold_px = hold_iod_ * shape.InterOcularDistance();
+    if (held_ && EdgesWithin(*held_, *box, hold_px)) return held_;
+    if (also && EdgesWithin(*also, *box, hold_px)) return also;
+    return box;
+  }
+  void Use(const std::optional<cv::Rect>& box) { held_ = box; }
+
+ private:
+  double hold_iod_;
+  std::optional<cv::Rect> held_;
+};
 
 landmarks::FrameRecord RecordOf(const capture::Frame& frame, const TrackStep& step) {
   landmarks::FrameRecord r;
@@ -107,6 +131,8 @@ void TrackVideoOptions::Check() const {
   Require(fit_box_tolerance_iod >= 0 && fit_box_tolerance_iod <= 0.2,
           "fit_box_tolerance_iod must be in [0, 0.2] IOD, got " +
               std::to_string(fit_box_tolerance_iod));
+  Require(fit_box_hold_iod >= 0 && fit_box_hold_iod <= 0.2,
+          "fit_box_hold_iod must be in [0, 0.2] IOD, got " + std::to_string(fit_box_hold_iod));
   Require(threads == 1 || threads == 2, "threads must be 1 or 2, got " + std::to_string(threads));
   Require(max_frames == -1 || max_frames >= 1,
           "max_frames must be -1 (all) or >= 1, got " + std::to_string(max_frames));
@@ -188,6 +214,10 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
     return landmarks::FindContourCrossings(s, options.contour_tolerance_iod);
   };
   int since_fit = 0;  // frames tracked since the last fit
+  // With given first points the hold is off: the fit's offset that follows its disagreement with
+  // the blocks (RefitBiasOptions::follow_rate) chases the step each new box makes (the annotated
+  // slice from given points 1.403 % without, 1.510 / 1.572 % with a hold of 0.02 / 0.03 IOD).
+  FitBox fit_box(first_shape_in_image ? 0.0 : options.fit_box_hold_iod);
   // The second thread for the periodic fit (options.threads = 2), made when there is a refitter.
   std::unique_ptr<TwoLanes> lanes;
   if (refit && options.refit_every > 0 && options.threads == 2) lanes = std::make_unique<TwoLanes>();
@@ -268,13 +298,14 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
       // points carried along by the head's motion (the inner eye corners, matched first by the
       // tracker), so it does not wait for the other points: with options.threads = 2 it runs on
       // the second core while they are matched (issue 7). It is kept only when it started from
-      // nearly the face box the blocks' points give (the Refitter sees the shape only through
-      // DlibBoxFromShape; options.fit_box_tolerance_iod); otherwise (fast motion) the fit is
+      // nearly the face box the blocks' points give (options.fit_box_tolerance_iod; both boxes
+      // held as options.fit_box_hold_iod says); otherwise (fast motion) the fit is
       // redone from the blocks' points, after them. A fit from the predicted box alone cost
       // accuracy on the real clips (lp_d14 frame 383: 10.4 % from dlib per frame).
       const bool periodic_fit =
           refit && options.refit_every > 0 && since_fit + 1 >= options.refit_every;
       std::optional<landmarks::Shape> early_fit;
+      std::optional<cv::Rect> early_box;  // the early fit's box, set on the fit's lane
       landmarks::Shape fit_from;
       std::atomic<int> fit_from_state{0};  // 0: not yet, 1: fit_from is set, 2: never (threw)
       const auto on_stabilised = [&](const landmarks::Shape& predicted) {
@@ -301,7 +332,8 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
         }
         if (state != 1) return;
         const auto t1 = Clock::now();
-        early_fit = refit(image, fit_from);
+        early_box = fit_box.For(fit_from);
+        if (early_box) early_fit = refit(image, *early_box);
         stats.refit_ms += MsSince(t1);
       };
       if (periodic_fit && lanes) {
@@ -354,17 +386,29 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
         // this frame's blocks: it is asked for because of them.
         const auto fit_now = [&] {
           const auto t1 = Clock::now();
-          const auto fit = refit(image, step.shape_in_image);
+          const std::optional<cv::Rect> box = fit_box.For(step.shape_in_image);
+          use_fit(box ? refit(image, *box) : std::nullopt);
+          fit_box.Use(box);
           stats.refit_ms += MsSince(t1);
-          use_fit(fit);
         };
         if (periodic_fit) {
-          if (fit_from_state.load(std::memory_order_acquire) == 1 &&
-              SameFaceBox(fit_from, step.shape_in_image, options.fit_box_tolerance_iod)) {
+          // Kept when the points it started from gave nearly the blocks' box (their own boxes:
+          // the hold decides the box a fit starts from, not whether the start was right).
+          const std::optional<cv::Rect> predicted_box = FitBox::Of(fit_from);
+          const std::optional<cv::Rect> blocks_box = FitBox::Of(step.shape_in_image);
+          const double tolerance_px =
+              options.fit_box_tolerance_iod * step.shape_in_image.InterOcularDistance();
+          if (fit_from_state.load(std::memory_order_acquire) == 1 && early_box && predicted_box &&
+              blocks_box && EdgesWithin(*predicted_box, *blocks_box, tolerance_px)) {
             use_fit(early_fit);
+            fit_box.Use(early_box);
           } else {
             ++stats.refits_redone;
-            fit_now();
+            const auto t1 = Clock::now();
+            const std::optional<cv::Rect> box = fit_box.For(step.shape_in_image, early_box);
+            use_fit(box ? refit(image, *box) : std::nullopt);
+            fit_box.Use(box);
+            stats.refit_ms += MsSince(t1);
           }
         } else if (refit && options.refit_every > 0 && slipping) {
           fit_now();
@@ -424,6 +468,7 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
         if (found && found->AllFinite()) {
           step = tracker.Reacquire(image, *found);
           fusion.Reset(step.shape_in_image);
+          fit_box.Use(std::nullopt);  // a new start: no box to hold
           since_fit = 0;
           ++stats.reacquisitions;
           lost_for = 0;

@@ -69,6 +69,16 @@ struct TrackVideoOptions {
   // worst frame 6.43 % (385), lp_d14 0.69 % (92); 0 (exact): 1.164 % but 954 of 999 redone; the
   // predicted box always: lp_d14 worst frame 10.4 %.
   double fit_box_tolerance_iod = 0.03;
+  // The fit's box is held while every edge of the face box of the points it is fitted from stays
+  // within this many IOD of it (0: a new box whenever the points' whole-pixel box changes). dlib's
+  // points follow their box, so a box that moves by a pixel with the blocks' noise moves the fit
+  // (and the fused points) with it; held, a still face's fits differ only by the image. 0.03:
+  // jitter on the real clips' still stretches (vs dlib per frame on the same frames) cap13
+  // 0.248 -> 0.232 % (dlib 0.248 %), cap12 0.241 -> 0.226 %, lp_d3 0.207 -> 0.189 %, lp_d6 0.320 ->
+  // 0.304 %, the annotated slice 1.163 -> 1.155 % (tracking/README.md, session 9); 0.02: cap13
+  // 0.236 %, slice 1.161 %. Not with given first points (their fit offset chases each new box's
+  // step: the slice from given points 1.403 -> 1.572 %): there the box is never held.
+  double fit_box_hold_iod = 0.03;
   int64_t max_frames = -1;  // stop after this many frames (-1: whole source)
   void Check() const;       // throws expcap::Error naming the bad field
 };
@@ -103,14 +113,16 @@ struct TrackVideoStats {
 // DlibBoxFromShape(*last_in_image)), else DetectLargest.
 using Redetector = std::function<std::optional<landmarks::Shape>(
     const cv::Mat& bgr, const std::optional<landmarks::Shape>& last_in_image)>;
-// Fits the face's 59 points in a frame given the current estimate (normally dlib's shape predictor
-// in DlibBoxFromShape(current)), or nullopt. It must depend on `current` only through
-// DlibBoxFromShape(current): the tracker reuses a fit started from a predicted shape when that
-// box is the same. With TrackVideoOptions::threads = 2 it is called on
-// a second thread while the block tracker runs (never concurrently with itself or the
-// Redetector): it must not share unsynchronised state with the observer or the progress callback.
+// Fits the face's 59 points in a frame from a face box in the convention of dlib's detector
+// (image pixels; the tracker makes it with DlibBoxFromShape from its points and holds it while
+// they stay near, TrackVideoOptions::fit_box_hold_iod), or nullopt: normally
+// FaceLandmarkDetector::Refit(bgr, box).shape_in_image. It must depend on nothing but the image
+// and the box: the tracker reuses a fit started from a predicted box when the blocks' box is
+// (nearly) the same. With TrackVideoOptions::threads = 2 it is called on a second thread while
+// the block tracker runs (never concurrently with itself or the Redetector): it must not share
+// unsynchronised state with the observer or the progress callback.
 using Refitter = std::function<std::optional<landmarks::Shape>(const cv::Mat& bgr,
-                                                               const landmarks::Shape& current)>;
+                                                               const cv::Rect& box_in_image)>;
 // Called for every frame with its record, in order (for an overlay video, a live view...).
 using FrameObserver =
     std::function<void(const capture::Frame& frame, const landmarks::FrameRecord& record)>;
