@@ -258,6 +258,22 @@ TEST(ShapeConstraint, FitOffsetFollowsTheFitsErrorWhereTheBlocksMatchTheirFirstF
   EXPECT_LT(sum_follow, 0.85 * sum_fixed);
 }
 
+// `expcap track --init auto`'s path on a generated clip: first points and re-detections from
+// dlib's detector (Redetect), fits from the tracker's boxes.
+landmarks::ShapeSequence AutoTrack(const samples::ClipGenerator& gen, const TrackVideoOptions& options,
+                                   FaceLandmarkDetector& detector) {
+  testing::GeneratorSource source(gen);
+  return TrackVideo(
+      source, std::nullopt,
+      [&](const cv::Mat& bgr, const std::optional<landmarks::Shape>& last) {
+        return Redetect(detector, bgr, last);
+      },
+      options, {}, {}, nullptr,
+      [&](const cv::Mat& bgr, const cv::Rect& box) -> std::optional<landmarks::Shape> {
+        return detector.Refit(bgr, box).shape_in_image;
+      });
+}
+
 // `expcap track --init auto` on a surprised face (brows up, mouth wide open) that talks, blinks
 // and turns 20 degrees out of plane, as bench/compare.sh generates them (640x480, IOD 100 px,
 // 150 frames), against dlib's detector and predictor on every frame: the fit on every frame
@@ -266,7 +282,8 @@ TEST(ShapeConstraint, FitOffsetFollowsTheFitsErrorWhereTheBlocksMatchTheirFirstF
 // shrank with the turn, the fit with it, and the next box with the fit: person 0's chin went
 // into the mouth, 13 frames over 10 % from dlib per frame (worst 17.9 %, mean 4.31 %; person 2
 // mean 3.73 %); with the box of the mean shape on the eyes and nose: 0 frames (worst 9.7 %, mean
-// 2.46 %; person 2 3.18 %).
+// 2.46 %; person 2 3.18 %), and the box held too (fit_box_hold_iod): worst 9.45 %, mean 2.40 %
+// (person 2 3.14 %).
 TEST(ShapeConstraint, AutoTrackOfASurprisedTalkingTurningFaceStaysWithDlibPerFrame) {
   FaceLandmarkDetector detector;
   for (int person_id : {0, 2}) {
@@ -286,16 +303,7 @@ TEST(ShapeConstraint, AutoTrackOfASurprisedTalkingTurningFaceStaysWithDlibPerFra
     o.talk = 0.15;
     o.motion_blur = 0.5;
     const samples::ClipGenerator gen(samples::MakePerson(person_id, 1), o);
-    testing::GeneratorSource source(gen);
-    const landmarks::ShapeSequence track = TrackVideo(
-        source, std::nullopt,
-        [&](const cv::Mat& bgr, const std::optional<landmarks::Shape>& last) {
-          return Redetect(detector, bgr, last);
-        },
-        TrackVideoOptions{}, {}, {}, nullptr,
-        [&](const cv::Mat& bgr, const cv::Rect& box) -> std::optional<landmarks::Shape> {
-          return detector.Refit(bgr, box).shape_in_image;
-        });
+    const landmarks::ShapeSequence track = AutoTrack(gen, TrackVideoOptions{}, detector);
     ASSERT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
     int compared = 0, over = 0;
     double sum = 0, worst = 0;
@@ -343,16 +351,7 @@ TEST(ShapeConstraint, HeldFitBoxSteadiesAStillFace) {
     for (int held = 0; held < 2; ++held) {
       TrackVideoOptions options;
       if (!held) options.fit_box_hold_iod = 0;
-      testing::GeneratorSource source(gen);
-      const landmarks::ShapeSequence track = TrackVideo(
-          source, std::nullopt,
-          [&](const cv::Mat& bgr, const std::optional<landmarks::Shape>& last) {
-            return Redetect(detector, bgr, last);
-          },
-          options, {}, {}, nullptr,
-          [&](const cv::Mat& bgr, const cv::Rect& box) -> std::optional<landmarks::Shape> {
-            return detector.Refit(bgr, box).shape_in_image;
-          });
+      const landmarks::ShapeSequence track = AutoTrack(gen, options, detector);
       ASSERT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
       // bench/vs_reference.py's jitter: the second difference of the stable points (eye corners,
       // nose bottom, top of the nose bridge) over the IOD.
