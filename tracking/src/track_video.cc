@@ -403,12 +403,16 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
             use_fit(early_fit);
             fit_box.Use(early_box);
           } else {
-            ++stats.refits_redone;
-            const auto t1 = Clock::now();
             const std::optional<cv::Rect> box = fit_box.For(step.shape_in_image, early_box);
-            use_fit(box ? refit(image, *box) : std::nullopt);
+            if (box && early_box && *box == *early_box) {
+              use_fit(early_fit);  // the redo would start from the early fit's own box
+            } else {
+              ++stats.refits_redone;
+              const auto t1 = Clock::now();
+              use_fit(box ? refit(image, *box) : std::nullopt);
+              stats.refit_ms += MsSince(t1);
+            }
             fit_box.Use(box);
-            stats.refit_ms += MsSince(t1);
           }
         } else if (refit && options.refit_every > 0 && slipping) {
           fit_now();
