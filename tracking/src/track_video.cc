@@ -80,12 +80,13 @@ class FitBox {
       return std::nullopt;
     }
   }
-  // `also`: another box that may be held (the early fit's, when the blocks' points are near it).
-  std::optional<cv::Rect> For(const landmarks::Shape& shape,
-                              const std::optional<cv::Rect>& also = std::nullopt) const {
-    const std::optional<cv::Rect> box = Of(shape);
+  // The box to fit from, for points whose own box is `box` and IOD `iod_px`: the held one while
+  // `box` is within the hold of it, else `also` (the early fit's) if `box` is within the hold of
+  // that, else `box`.
+  std::optional<cv::Rect> Hold(const std::optional<cv::Rect>& box, double iod_px,
+                               const std::optional<cv::Rect>& also = std::nullopt) const {
     if (!box) return std::nullopt;
-    const double hold_px = hold_iod_ * shape.InterOcularDistance();
+    const double hold_px = hold_iod_ * iod_px;
     if (held_ && EdgesWithin(*held_, *box, hold_px)) return held_;
     if (also && EdgesWithin(*also, *box, hold_px)) return also;
     return box;
@@ -305,7 +306,9 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
       const bool periodic_fit =
           refit && options.refit_every > 0 && since_fit + 1 >= options.refit_every;
       std::optional<landmarks::Shape> early_fit;
-      std::optional<cv::Rect> early_box;  // the early fit's box, set on the fit's lane
+      // Set on the fit's lane when the early fit runs: the predicted points' own box, and the
+      // (held) box the fit started from.
+      std::optional<cv::Rect> predicted_box, early_box;
       landmarks::Shape fit_from;
       std::atomic<int> fit_from_state{0};  // 0: not yet, 1: fit_from is set, 2: never (threw)
       const auto on_stabilised = [&](const landmarks::Shape& predicted) {
@@ -332,7 +335,8 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
         }
         if (state != 1) return;
         const auto t1 = Clock::now();
-        early_box = fit_box.For(fit_from);
+        predicted_box = FitBox::Of(fit_from);
+        early_box = fit_box.Hold(predicted_box, fit_from.InterOcularDistance());
         if (early_box) early_fit = refit(image, *early_box);
         stats.refit_ms += MsSince(t1);
       };
@@ -382,37 +386,33 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
           since_fit = 0;
           if (fit && fit->AllFinite()) target = tracker.FitTarget(*fit);
         };
-        // An extra fit (a confidence drop between periodic fits, a contour repair) starts from
-        // this frame's blocks: it is asked for because of them.
-        const auto fit_now = [&] {
+        const auto fit_in = [&](const std::optional<cv::Rect>& box) {
           const auto t1 = Clock::now();
-          const std::optional<cv::Rect> box = fit_box.For(step.shape_in_image);
           use_fit(box ? refit(image, *box) : std::nullopt);
           fit_box.Use(box);
           stats.refit_ms += MsSince(t1);
         };
+        const std::optional<cv::Rect> blocks_box = FitBox::Of(step.shape_in_image);
+        const double iod_px = step.shape_in_image.InterOcularDistance();
+        // An extra fit (a confidence drop between periodic fits, a contour repair) starts from
+        // this frame's blocks: it is asked for because of them.
+        const auto fit_now = [&] { fit_in(fit_box.Hold(blocks_box, iod_px)); };
         if (periodic_fit) {
           // Kept when the points it started from gave nearly the blocks' box (their own boxes:
           // the hold decides the box a fit starts from, not whether the start was right).
-          const std::optional<cv::Rect> predicted_box = FitBox::Of(fit_from);
-          const std::optional<cv::Rect> blocks_box = FitBox::Of(step.shape_in_image);
-          const double tolerance_px =
-              options.fit_box_tolerance_iod * step.shape_in_image.InterOcularDistance();
-          if (fit_from_state.load(std::memory_order_acquire) == 1 && early_box && predicted_box &&
-              blocks_box && EdgesWithin(*predicted_box, *blocks_box, tolerance_px)) {
+          if (early_box && blocks_box &&
+              EdgesWithin(*predicted_box, *blocks_box, options.fit_box_tolerance_iod * iod_px)) {
             use_fit(early_fit);
             fit_box.Use(early_box);
           } else {
-            const std::optional<cv::Rect> box = fit_box.For(step.shape_in_image, early_box);
+            const std::optional<cv::Rect> box = fit_box.Hold(blocks_box, iod_px, early_box);
             if (box && early_box && *box == *early_box) {
               use_fit(early_fit);  // the redo would start from the early fit's own box
+              fit_box.Use(box);
             } else {
               ++stats.refits_redone;
-              const auto t1 = Clock::now();
-              use_fit(box ? refit(image, *box) : std::nullopt);
-              stats.refit_ms += MsSince(t1);
+              fit_in(box);
             }
-            fit_box.Use(box);
           }
         } else if (refit && options.refit_every > 0 && slipping) {
           fit_now();

@@ -74,8 +74,8 @@ struct TrackVideoOptions {
   // points follow their box, so a box that moves by a pixel with the blocks' noise moves the fit
   // (and the fused points) with it; held, a still face's fits differ only by the image. 0.03:
   // jitter on the real clips' still stretches (vs dlib per frame on the same frames) cap13
-  // 0.248 -> 0.232 % (dlib 0.248 %), cap12 0.241 -> 0.226 %, lp_d3 0.207 -> 0.189 %, lp_d6 0.320 ->
-  // 0.304 %, the annotated slice 1.163 -> 1.155 % (tracking/README.md, session 9); 0.02: cap13
+  // 0.248 -> 0.231 % (dlib 0.242 %), cap12 0.241 -> 0.216 %, lp_d3 0.207 -> 0.181 %, lp_d6 0.320 ->
+  // 0.277 %, the annotated slice 1.163 -> 1.158 % (tracking/README.md, session 9); 0.02: cap13
   // 0.236 %, slice 1.161 %. Not with given first points (their fit offset chases each new box's
   // step: the slice from given points 1.403 -> 1.572 %): there the box is never held.
   double fit_box_hold_iod = 0.03;
