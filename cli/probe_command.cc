@@ -36,6 +36,10 @@ std::string FormatDecimal(double value) {
 void RunProbe(const ProbeArgs& args, const GlobalFlags& flags) {
   capture::VideoReaderOptions video;
   video.autorotate = !args.no_autorotate;
+  video.threads = flags.threads;
+  // --count decodes every frame but looks at none: luma alone skips the BGR conversion, which
+  // cost more than the decoding (swscale 61 % of the CPU of a count of the annotated slice).
+  video.gray = args.count;
   auto source = capture::OpenFrameSource(args.path, video);
   const capture::SourceInfo& info = source->info();
   nlohmann::ordered_json out;
