@@ -341,15 +341,22 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
         stats.refit_ms += MsSince(t1);
       };
       if (periodic_fit && lanes) {
-        // The fit's lane, its fit done, matches points the blocks' lane has not reached.
+        // The fit's lane, its fit done, matches points the blocks' lane has not reached. The
+        // last frame's record is written by the lane done first (usually the fit's, while the
+        // blocks' lane checks its points against the shape model: 0.03 ms a frame of the
+        // slice's 0.45 that was on the blocks' lane, the longer one).
+        std::atomic<bool> flush_claimed{false};
+        const auto flush_once = [&] {
+          if (!flush_claimed.exchange(true, std::memory_order_acq_rel)) flush();
+        };
         lanes->Run([&](int lane) {
           if (lane == 0) {
             track_now();
-            flush();  // the last frame's record, while the fit's lane finishes
           } else {
             early_fit_now();
             tracker.HelpMatch();
           }
+          flush_once();
         });
       } else {
         track_now();
