@@ -254,7 +254,7 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
     first_step.confidence = 0.0;
   }
   // Each frame's record goes to the observer while the next frame is tracked: with two lanes, on
-  // the blocks' lane after its matching, where it would otherwise wait for the fit's lane (issue
+  // the lane done with its own work first, where it would otherwise wait for the other (issue
   // 7). In frame order; the frame is moved in, so a source that reuses its buffers cannot
   // overwrite it first; the last record is flushed after the loop.
   struct Pending {
