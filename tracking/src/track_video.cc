@@ -254,7 +254,7 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
     first_step.confidence = 0.0;
   }
   // Each frame's record goes to the observer while the next frame is tracked: with two lanes, on
-  // the lane done with its own work first, where it would otherwise wait for the other (issue
+  // the blocks' lane after its matching, where it would otherwise wait for the fit's lane (issue
   // 7). In frame order; the frame is moved in, so a source that reuses its buffers cannot
   // overwrite it first; the last record is flushed after the loop.
   struct Pending {
@@ -341,22 +341,15 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
         stats.refit_ms += MsSince(t1);
       };
       if (periodic_fit && lanes) {
-        // The fit's lane, its fit done, matches points the blocks' lane has not reached. The
-        // last frame's record is written by the lane done first (usually the fit's, while the
-        // blocks' lane checks its points against the shape model: 0.03 ms a frame of the
-        // slice's 0.45 that was on the blocks' lane, the longer one).
-        std::atomic<bool> flush_claimed{false};
-        const auto flush_once = [&] {
-          if (!flush_claimed.exchange(true, std::memory_order_acq_rel)) flush();
-        };
+        // The fit's lane, its fit done, matches points the blocks' lane has not reached.
         lanes->Run([&](int lane) {
           if (lane == 0) {
             track_now();
+            flush();  // the last frame's record, while the fit's lane finishes
           } else {
             early_fit_now();
             tracker.HelpMatch();
           }
-          flush_once();
         });
       } else {
         track_now();
