@@ -8,6 +8,8 @@
 #    mean, p95, max, > 10 %, jitter of the stable points on still stretches);
 #  - generated clips with head turns, blinks, talking and motion blur, against their exact truth
 #    (expcap compare), from the true first frame and from --init auto;
+#  - the same from photographs (synth --photo: the real clips' first frames), with and without
+#    the head turns;
 #  - per clip, the frames with a part contour crossing itself or another part (expcap: found,
 #    repaired, written as failed; dlib: found), from the track command's summary.
 # Both wall time and CPU time (user + sys) of each run over decoding alone: the issue's goal is
@@ -16,7 +18,7 @@
 # other builds); the load (uptime) is printed with each clip. Nothing is committed; everything
 # goes to a temporary folder.
 #   bench/compare.sh [BUILD_DIR] [OUT_DIR]
-# EXPCAP_COMPARE_PARTS (default "annotated videos generated") picks the parts to run;
+# EXPCAP_COMPARE_PARTS (default "annotated videos generated photos") picks the parts to run;
 # EXPCAP_COMPARE_ROUNDS (default 3) how many interleaved rounds of decoding alone and expcap are
 # timed on each clip (the medians are printed, with the range: one run of 0.2 s is noise).
 set -euo pipefail
@@ -27,7 +29,7 @@ mkdir -p "$out"
 expcap="$build/cli/expcap"
 lk="$build/bench/lk_track"
 data="${EXPCAP_SHARED_DATA:-$here/../shared/data}"
-parts=" ${EXPCAP_COMPARE_PARTS:-annotated videos generated} "
+parts=" ${EXPCAP_COMPARE_PARTS:-annotated videos generated photos} "
 rounds="${EXPCAP_COMPARE_ROUNDS:-3}"
 [[ "$rounds" =~ ^[1-9][0-9]*$ ]] || { echo "compare.sh: EXPCAP_COMPARE_ROUNDS must be a positive integer" >&2; exit 1; }
 for b in "$expcap" "$lk"; do [[ -x "$b" ]] || { echo "compare.sh: $b not built" >&2; exit 1; }; done
@@ -120,6 +122,49 @@ if [[ "$parts" == *" generated "* ]]; then
       "$expcap" -q compare "$out/$n.$m.json" "$out/gen/$n.truth.json" --json |
         python3 -c 'import json,sys; j=json.load(sys.stdin); print("mean %.2f %% p95 %.2f %% max %.2f %%, failed %d" % (100*j["mean"], 100*j["p95"], 100*j["worst"], j["track_failures"]))'
     done
+  done
+fi
+if [[ "$parts" == *" photos "* ]]; then
+  # The generated clips' faces are drawn, and dlib reads them 3.8-5.5 % IOD off (real faces: ~1.3 %).
+  # These clips are made from photographs instead (synth --photo): the first frame of every real
+  # clip and of the annotated slice, with dlib's points there as the truth of the first frame.
+  # The truth after it is exact: the photographed skin under each point moves with the point.
+  echo "-- generated clips of photographed faces (first frames of the real clips, dlib's points), vs truth"
+  mkdir -p "$out/photo"
+  photos=()
+  for v in "$data"/videos/*.mp4 "$data"/annotated/talking_dev.webm; do
+    [[ -f "$v" ]] || continue
+    n=$(basename "${v%.*}")
+    ffmpeg -v error -y -i "$v" -frames:v 1 "$out/photo/$n.png"
+    photos+=(--photo "$out/photo/$n.png")
+  done
+  for set in "blinks --blink-every 2 --talk 0.15" "turns --yaw 20 --blink-every 2 --talk 0.15"; do
+    name=${set%% *}
+    # shellcheck disable=SC2086
+    "$expcap" -q synth -o "$out/photo_$name" "${photos[@]}" --expressions happiness,surprise \
+      --width 640 --height 480 --frames 150 --iod 100 --motion-blur 0.5 ${set#* } >/dev/null
+    echo "   set: $name (${set#* })"
+    declare -A sum=() count=()
+    for v in "$out/photo_$name"/*.mp4; do
+      n=$(basename "$v" .mp4)
+      truth="$out/photo_$name/$n.truth.csv"
+      "$expcap" -q track "$v" --init "$truth" -o "$out/ph_$name.$n.given.json"
+      "$expcap" -q track "$v" --init auto -o "$out/ph_$name.$n.auto.json"
+      "$expcap" -q track "$v" --tracker dlib --dlib-detect-every 1 -o "$out/ph_$name.$n.dlib1.json"
+      line="$n"
+      for m in given auto dlib1; do
+        e=$("$expcap" -q compare "$out/ph_$name.$n.$m.json" "$out/photo_$name/$n.truth.json" --json |
+          python3 -c 'import json,sys; print("%.2f" % (100 * json.load(sys.stdin)["mean"]))')
+        line="$line $m $e %"
+        sum[$m]=$(awk -v a="${sum[$m]:-0}" -v b="$e" 'BEGIN {print a + b}')
+        count[$m]=$(( ${count[$m]:-0} + 1 ))
+      done
+      echo "$line"
+    done
+    for m in given auto dlib1; do
+      awk -v m="$m" -v s="${sum[$m]}" -v c="${count[$m]}" 'BEGIN {printf "   %s: mean over %d clips %.2f %%\n", m, c, s / c}'
+    done
+    unset sum count
   done
 fi
 echo "outputs in $out"

@@ -4,17 +4,22 @@
 #include <cctype>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core/utils/logger.hpp>
 
 #include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
+#include "expcap/capture/image_io.h"
+#include "expcap/landmarks/formats.h"
 #include "expcap/samples/synthetic.h"
+#include "expcap/tracking/face_detector.h"
 #include "progress_bar.h"
 
 namespace expcap::cli {
@@ -34,7 +39,40 @@ struct SynthArgs {
   int crf = 18;
   bool no_relax = false;
   double yaw = 0, blink_every = 0, talk = 0, motion_blur = 0;
+  std::vector<std::string> photos, photo_points;
 };
+
+// The people of --photo: each photo with its points (--photo-points, in the same order), or
+// dlib's detection of the largest face in it.
+std::vector<samples::Person> PhotoPeople(const SynthArgs& args) {
+  Require(args.photo_points.empty() || args.photo_points.size() == args.photos.size(),
+          "synth: " + std::to_string(args.photo_points.size()) + " --photo-points for " +
+              std::to_string(args.photos.size()) + " --photo (give one for each, or none)");
+  std::vector<samples::Person> people;
+  std::unique_ptr<tracking::FaceLandmarkDetector> detector;  // loaded when first needed
+  for (size_t i = 0; i < args.photos.size(); ++i) {
+    const std::string& file = args.photos[i];
+    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
+    const cv::Mat bgr = capture::ReadImage(file, cv::IMREAD_COLOR);
+    Require(!bgr.empty(), "synth: --photo: cannot read image '" + file + "'");
+    landmarks::Shape points;
+    if (!args.photo_points.empty()) {
+      points = landmarks::ReadFirstShape(args.photo_points[i]);
+    } else {
+      if (!detector) detector = std::make_unique<tracking::FaceLandmarkDetector>();
+      const auto found = detector->DetectLargest(bgr);
+      Require(found.has_value(), "synth: --photo: no face found in '" + file + "'");
+      points = found->shape_in_image;
+    }
+    try {
+      people.push_back(samples::MakePhotoPerson(static_cast<int>(i), args.seed, bgr, points, 100.0,
+                                                file));
+    } catch (const Error& e) {
+      throw Error("synth: --photo '" + file + "': " + e.what());
+    }
+  }
+  return people;
+}
 
 std::vector<samples::Expression> ParseExpressions(const std::string& list) {
   std::vector<samples::Expression> out;
@@ -60,6 +98,8 @@ void RunSynth(const SynthArgs& args, const GlobalFlags& flags) {
   Require(args.head_motion >= 0 && args.head_motion <= 5,
           "synth: --head-motion must be in [0, 5], got " + std::to_string(args.head_motion));
   const std::vector<samples::Expression> expressions = ParseExpressions(args.expressions);
+  const std::vector<samples::Person> photo_people = PhotoPeople(args);
+  const int people = photo_people.empty() ? args.people : static_cast<int>(photo_people.size());
 
   // The head motion at scale 1: +-10 px (at 100 px IOD) translation, +-4 degrees, +-3 % scale.
   samples::ClipOptions base;
@@ -89,7 +129,7 @@ void RunSynth(const SynthArgs& args, const GlobalFlags& flags) {
   manifest["format"] = "expcap-synth-manifest";
   manifest["version"] = 1;
   manifest["generator"] = "expcap synth";
-  manifest["settings"] = {{"people", args.people},       {"width", args.width},
+  manifest["settings"] = {{"people", people},       {"width", args.width},
                           {"height", args.height},       {"frames", args.frames},
                           {"fps", args.fps},             {"seed", args.seed},
                           {"head_motion", args.head_motion}, {"noise", args.noise},
@@ -100,17 +140,19 @@ void RunSynth(const SynthArgs& args, const GlobalFlags& flags) {
 
   ProgressBar bar("synth", flags.quiet);
   const ProgressFn progress = bar.AsCallback();
-  const int64_t total = static_cast<int64_t>(args.people) *
+  const int64_t total = static_cast<int64_t>(people) *
                         static_cast<int64_t>(expressions.size()) * args.frames;
   int64_t done = 0;
-  for (int id = 0; id < args.people; ++id) {
-    const samples::Person person = samples::MakePerson(id, args.seed);
+  for (int id = 0; id < people; ++id) {
+    const samples::Person person = photo_people.empty() ? samples::MakePerson(id, args.seed)
+                                                        : photo_people[static_cast<size_t>(id)];
     manifest["people"].push_back({{"id", id},
                                   {"seed", args.seed},
                                   {"iod_px", person.neutral_in_face.InterOcularDistance()},
                                   {"expression_gain", person.expression_gain},
                                   {"onset_delay_s", person.onset_delay_s},
                                   {"speed", person.speed}});
+    if (!person.photo_name.empty()) manifest["people"].back()["photo"] = person.photo_name;
     for (const samples::Expression e : expressions) {
       samples::ClipOptions options = base;
       options.expression = e;
@@ -184,6 +226,12 @@ void RegisterSynth(CLI::App& app, const GlobalFlags& flags) {
   cmd->add_option("--motion-blur", args->motion_blur,
                   "Motion blur: exposure as a fraction of the frame interval (0..1)")
       ->capture_default_str();
+  cmd->add_option("--photo", args->photos,
+                  "A photograph as a person's face (repeat for more people; replaces --people)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--photo-points", args->photo_points,
+                  "The 59 or 68 points of each --photo (.pts, .csv, .json; default: dlib's detection)")
+      ->check(CLI::ExistingFile);
   cmd->callback([args, &flags] { RunSynth(*args, flags); });
 }
 

@@ -258,6 +258,25 @@ ClipGenerator::ClipGenerator(const Person& person, const ClipOptions& options) {
   tf.size = cv::Size(cvRound(4.4 * tf.unit), cvRound(5.2 * tf.unit));
   tf.offset = cv::Point2d(2.2 * tf.unit, 2.0 * tf.unit);
   model->images = internal::RenderPersonImages(person, tf);
+  if (!person.photo_bgr.empty()) {
+    // MakePhotoPerson: the photo, resampled into the texture frame, is the head (opaque: the
+    // mesh's border vertices bound it) and, shown inside the lids, the eyeballs; the drawn
+    // mouth interior stays. No drawn hair, so no hair truth.
+    Affine2d face_from_tex;
+    face_from_tex << 1.0 / tf.scale, 0, -tf.offset.x / tf.scale, 0, 1.0 / tf.scale,
+        -tf.offset.y / tf.scale;
+    const Affine2d photo_from_tex = landmarks::Compose(person.photo_from_face, face_from_tex);
+    cv::Mat map(2, 3, CV_64F);
+    for (int r = 0; r < 2; ++r) {
+      for (int c = 0; c < 3; ++c) map.at<double>(r, c) = photo_from_tex(r, c);
+    }
+    cv::Mat bgr;
+    cv::warpAffine(person.photo_bgr, bgr, map, tf.size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                   cv::BORDER_REPLICATE);
+    cv::cvtColor(bgr, model->images.head_bgra, cv::COLOR_BGR2BGRA);
+    model->images.eyeballs = bgr;
+    model->images.hair_bgra = cv::Mat::zeros(tf.size, CV_8UC4);
+  }
   model->background = internal::RenderBackground(person, cv::Size(options.width, options.height),
                                                  options.seed);
   model->lips = internal::MakeInnerLipLayout(person.neutral_in_face);
@@ -352,6 +371,13 @@ double DepthIod(int i) {
   return i == 50 || i == 56 ? 0.35 : 0.28;  // lips
 }
 
+// The head's out-of-plane turn at time t (seconds), radians.
+double YawAt(const ClipGenerator::Model& m, double t) {
+  const ClipOptions& o = m.options;
+  return o.yaw_deg * std::numbers::pi / 180.0 *
+         std::sin(2 * std::numbers::pi * t / (0.9 * o.head.period_s) + m.extra_phase[0]);
+}
+
 double Smooth01(double x) {
   x = std::clamp(x, 0.0, 1.0);
   return x * x * (3.0 - 2.0 * x);
@@ -389,9 +415,7 @@ Shape ClipGenerator::TruthInFace(int k) const {
     }
   }
   if (o.yaw_deg > 0) {
-    const HeadMotion& h = o.head;
-    const double yaw = o.yaw_deg * std::numbers::pi / 180.0 *
-                       std::sin(2 * std::numbers::pi * t / (0.9 * h.period_s) + m.extra_phase[0]);
+    const double yaw = YawAt(m, t);
     for (int i = 0; i < kNumPoints; ++i) {
       s[i].x() = s[i].x() * std::cos(yaw) + DepthIod(i) * iod * std::sin(yaw);
     }
@@ -459,6 +483,7 @@ cv::Mat ClipGenerator::RenderFrame(int k, Shape* truth_in_image) const {
   const double iod_img = m.options.iod_px * std::sqrt(std::abs(image_from_face.leftCols<2>().determinant())) /
                          m.tex.scale;
 
+  const bool photo = !m.person.photo_bgr.empty();
   // Eyes: the eyeball layer inside the current lid outline, a shadow under the upper lid, the
   // lash line along it.
   for (Part part : {Part::kEyeLeft, Part::kEyeRight}) {
@@ -477,6 +502,12 @@ cv::Mat ClipGenerator::RenderFrame(int k, Shape* truth_in_image) const {
     for (int i : low) lower.push_back(internal::ToCv(verts_img[static_cast<size_t>(i)]));
     upper = internal::CatmullRom(upper, 8, false);
     lower = internal::CatmullRom(lower, 8, false);
+    if (photo) {
+      // The photographed lids and lashes move with the mesh; no drawn shadow or lines.
+      CompositeInside(m.images.eyeballs, image_from_tex, internal::CatmullRom(contour, 8, true),
+                      contour, {}, 0, frame);
+      continue;
+    }
     CompositeInside(m.images.eyeballs, image_from_tex, internal::CatmullRom(contour, 8, true),
                     contour, upper, 0.035 * iod_img, frame);
     DrawLine(frame, lower, cv::Scalar(m.person.look.skin[0] * 0.6, m.person.look.skin[1] * 0.55,

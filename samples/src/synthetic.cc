@@ -14,6 +14,7 @@
 namespace expcap::samples {
 namespace {
 
+using landmarks::Affine2d;
 using landmarks::kNumPoints;
 using landmarks::Part;
 using landmarks::Shape;
@@ -352,6 +353,35 @@ Person MakePerson(int id, uint64_t seed, double iod_px) {
   return p;
 }
 
+Person MakePhotoPerson(int id, uint64_t seed, const cv::Mat& photo_bgr,
+                       const Shape& points_in_photo, double iod_px, std::string name) {
+  Require(!photo_bgr.empty() && photo_bgr.type() == CV_8UC3,
+          "photo person: expected a non-empty 8-bit BGR photo");
+  Require(points_in_photo.AllFinite(), "photo person: the photo's points are not all finite");
+  Person p = MakePerson(id, seed, iod_px);
+  const Eigen::Vector2d a = points_in_photo[landmarks::kOuterEyeCornerLeft];
+  const Eigen::Vector2d b = points_in_photo[landmarks::kOuterEyeCornerRight];
+  const double iod = (b - a).norm();
+  Require(iod >= 10.0, "photo person: the photo's outer eye corners are " + std::to_string(iod) +
+                           " px apart (at least 10 needed)");
+  for (int i = 0; i < kNumPoints; ++i) {
+    const Eigen::Vector2d& q = points_in_photo[i];
+    Require(q.x() >= 0 && q.y() >= 0 && q.x() <= photo_bgr.cols - 1 && q.y() <= photo_bgr.rows - 1,
+            "photo person: point " + std::to_string(i) + " is outside the photo");
+  }
+  // Face frame (ToFaceFrame's): origin at the outer eye corners' midpoint, x along them, scaled.
+  const Eigen::Vector2d x = (b - a) / iod, origin = 0.5 * (a + b);
+  const double s = iod_px / iod;
+  Affine2d face_from_photo;
+  face_from_photo.leftCols<2>() << s * x.x(), s * x.y(), -s * x.y(), s * x.x();
+  face_from_photo.col(2) = -face_from_photo.leftCols<2>() * origin;
+  p.neutral_in_face = landmarks::Apply(face_from_photo, points_in_photo);
+  p.photo_from_face = landmarks::Inverse(face_from_photo);
+  p.photo_bgr = photo_bgr;
+  p.photo_name = std::move(name);
+  return p;
+}
+
 Shape PersonExpressionDisplacement(const Person& person, Expression e, double intensity) {
   // Intensities above 1 extrapolate the motion (paper 6.3); anything non-finite is an error.
   Require(std::isfinite(intensity) && std::abs(intensity) <= 10.0,
@@ -427,6 +457,7 @@ std::string ClipSettingsJson(const Person& person, const ClipOptions& o) {
                  {"onset_delay_s", person.onset_delay_s},
                  {"speed", person.speed},
                  {"iod_px", person.neutral_in_face.InterOcularDistance()}};
+  if (!person.photo_bgr.empty()) j["person"]["photo"] = person.photo_name;
   j["expression"] = std::string(ExpressionName(o.expression));
   j["seed"] = o.seed;
   j["width"] = o.width;

@@ -41,3 +41,8 @@ expcap_add_test(cli animate SRCS animate_cli_test.cc
   LINK expcap::capture expcap::landmarks expcap::normalize expcap::samples expcap_opencv)
 add_dependencies(cli_animate expcap)
 target_compile_definitions(cli_animate PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")
+# issue 7: synth --photo
+expcap_add_test(cli synth SRCS synth_cli_test.cc
+  LINK expcap::landmarks expcap::samples expcap_opencv nlohmann_json::nlohmann_json)
+add_dependencies(cli_synth expcap)
+target_compile_definitions(cli_synth PRIVATE EXPCAP_TEST_BINARY="$<TARGET_FILE:expcap>")

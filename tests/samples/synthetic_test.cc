@@ -387,6 +387,93 @@ TEST(SyntheticPixels, TextureFollowsTruthHappiness) { ExpectTextureFollowsTruth(
 TEST(SyntheticPixels, TextureFollowsTruthSurprise) { ExpectTextureFollowsTruth(Expression::kSurprise, 1); }
 TEST(SyntheticPixels, TextureFollowsTruthAnger) { ExpectTextureFollowsTruth(Expression::kAnger, 2); }
 
+// A photographed face (MakePhotoPerson): here a drawn person's still frame serves as the photo,
+// turned by 9 degrees and at 1.3x the clip's scale, so its points are exact. The clip shows the
+// photo's own skin at the truth: a patch cut around each photo point is found where frame 0's
+// truth says, and (the material staying under its point) frame 0's patch where the apex's says.
+TEST(SyntheticPhoto, ClipOfAPhotoShowsThePhotoAtTheTruth) {
+  ClipOptions still = QuietOptions(Expression::kNeutral);
+  still.iod_px = 130;
+  still.head = {0, 9, 0, 3.0};  // a constant in-plane turn: rotation 9 * sin(phase)
+  still.frames = 1;
+  const ClipGenerator drawn(MakePerson(4, 33), still);
+  Shape photo_points;
+  const cv::Mat photo = drawn.RenderFrame(0, &photo_points);
+  const Person person = MakePhotoPerson(0, 33, photo, photo_points, 100.0, "drawn.png");
+  // Upright and at the requested IOD in the face frame.
+  EXPECT_NEAR(person.neutral_in_face.InterOcularDistance(), 100.0, 1e-9);
+  EXPECT_NEAR(person.neutral_in_face[landmarks::kOuterEyeCornerLeft].y(), 0.0, 1e-9);
+  EXPECT_NEAR(person.neutral_in_face[landmarks::kOuterEyeCornerRight].y(), 0.0, 1e-9);
+  EXPECT_LT(person.neutral_in_face[landmarks::kOuterEyeCornerLeft].x(), 0.0);
+
+  const ClipGenerator g(person, QuietOptions(Expression::kSurprise));
+  EXPECT_NE(ClipSettingsJson(g.person(), g.options()).find("drawn.png"), std::string::npos);
+  const int apex = ApexFrame(g);
+  Shape t0, tk;
+  const cv::Mat1f fp = Gray(photo), f0 = Gray(g.RenderFrame(0, &t0)), fk = Gray(g.RenderFrame(apex, &tk));
+  // Frame 0 is the photo turned upright and scaled by 100 / 130 (QuietOptions: no head motion).
+  cv::Mat1f photo_at_clip_scale;
+  cv::resize(fp, photo_at_clip_scale, cv::Size(), 100.0 / 130.0, 100.0 / 130.0, cv::INTER_AREA);
+  const double to_clip = 100.0 / 130.0;
+  MatchStats from_photo, to_apex;
+  double moved = 0;
+  for (int i = 0; i < landmarks::kNumPoints; ++i) {
+    if (IsEye(i) || InPart(i, Part::kMouth) || InPart(i, Part::kJaw)) continue;
+    // The photo is turned by 9 degrees: compare orientation-free, against the photo scaled to
+    // the clip and turned upright around the point.
+    const double angle = std::atan2(photo_points[landmarks::kOuterEyeCornerRight].y() -
+                                        photo_points[landmarks::kOuterEyeCornerLeft].y(),
+                                    photo_points[landmarks::kOuterEyeCornerRight].x() -
+                                        photo_points[landmarks::kOuterEyeCornerLeft].x());
+    // cv::resize maps pixel centres: x' = (x + 0.5) s - 0.5.
+    const cv::Point2f centre(static_cast<float>((photo_points[i].x() + 0.5) * to_clip - 0.5),
+                             static_cast<float>((photo_points[i].y() + 0.5) * to_clip - 0.5));
+    cv::Mat rot = cv::getRotationMatrix2D(centre, angle * 180.0 / CV_PI, 1.0);
+    cv::Mat1f upright;
+    cv::warpAffine(photo_at_clip_scale, upright, rot, photo_at_clip_scale.size(), cv::INTER_CUBIC);
+    const cv::Point c(cvRound(centre.x), cvRound(centre.y));
+    const Eigen::Vector2d off(centre.x - c.x, centre.y - c.y);
+    const cv::Point2d found = MatchPatch(upright, c, f0, {t0[i].x() - off.x(), t0[i].y() - off.y()}, 4);
+    from_photo.errors.push_back(std::hypot(found.x + off.x() - t0[i].x(), found.y + off.y() - t0[i].y()));
+
+    const cv::Point c0(cvRound(t0[i].x()), cvRound(t0[i].y()));
+    const Eigen::Vector2d off0 = t0[i] - Eigen::Vector2d(c0.x, c0.y);
+    const cv::Point2d found_k = MatchPatch(f0, c0, fk, {tk[i].x() - off0.x(), tk[i].y() - off0.y()}, 5);
+    to_apex.errors.push_back(std::hypot(found_k.x + off0.x() - tk[i].x(), found_k.y + off0.y() - tk[i].y()));
+    moved = std::max(moved, (tk[i] - t0[i]).norm());
+  }
+  // Resampled twice (the photo into the texture, the texture into the frame) the finest texture
+  // blurs: a fraction of a pixel (measured: median 0.14, worst 1.04 px at a brow's end), where a
+  // photo slipped under its points would be off by pixels.
+  EXPECT_LT(from_photo.Median(), 0.3);
+  EXPECT_LT(from_photo.Max(), 1.5);
+  EXPECT_GT(moved, 8.0);  // the surprise lifts the brows (12.6 px), and the skin with them
+  EXPECT_LT(to_apex.Median(), 0.3);  // measured 0.16, worst 0.99 px
+  EXPECT_LT(to_apex.Max(), 1.5);
+}
+
+TEST(SyntheticPhoto, BadPhotosAndPointsAreRefused) {
+  const ClipGenerator drawn(MakePerson(4, 33), QuietOptions(Expression::kNeutral));
+  Shape points;
+  const cv::Mat photo = drawn.RenderFrame(0, &points);
+  EXPECT_THROW(MakePhotoPerson(0, 1, cv::Mat(), points), Error);
+  cv::Mat gray;
+  cv::cvtColor(photo, gray, cv::COLOR_BGR2GRAY);
+  EXPECT_THROW(MakePhotoPerson(0, 1, gray, points), Error);
+  Shape nan = points;
+  nan[30].x() = std::nan("");
+  EXPECT_THROW(MakePhotoPerson(0, 1, photo, nan), Error);
+  Shape outside = points;
+  outside[8].y() = photo.rows + 5.0;
+  EXPECT_THROW(MakePhotoPerson(0, 1, photo, outside), Error);
+  Shape tiny = points;
+  for (int i = 0; i < landmarks::kNumPoints; ++i) {
+    tiny[i] = points[landmarks::kOuterEyeCornerLeft] + 0.05 * (points[i] - points[landmarks::kOuterEyeCornerLeft]);
+  }
+  EXPECT_THROW(MakePhotoPerson(0, 1, photo, tiny), Error);
+  EXPECT_NO_THROW(MakePhotoPerson(0, 1, photo, points));
+}
+
 // With head motion: undo the known similarity of frame k (into frame 0's pose) and every
 // interior point's patch lands on frame 0's truth.
 TEST(SyntheticPixels, TextureFollowsHeadMotion) {

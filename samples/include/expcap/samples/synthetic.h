@@ -68,6 +68,11 @@ struct Person {
   // Personal style per expression: added to gain * mean, in IOD units, face frame.
   std::array<landmarks::Shape, kNumExpressions> style_in_iod;
   Appearance look;
+  // Set by MakePhotoPerson: a photograph is the face instead of the drawn one (8-bit BGR), and
+  // the similarity that takes face-frame pixels into its pixels. Empty: the drawn face.
+  cv::Mat photo_bgr;
+  landmarks::Affine2d photo_from_face = landmarks::Affine2d::Zero();
+  std::string photo_name;  // for the clip's settings
 };
 
 // A person whose geometry (eye size and spacing, nose length and width, mouth width, lip
@@ -75,6 +80,19 @@ struct Person {
 // around the mean face (see synthetic.cc for where the mean comes from). Same (id, seed) -> same
 // person. iod_px: IOD of the mean face in face-frame pixels.
 Person MakePerson(int id, uint64_t seed, double iod_px = 100.0);
+
+// A person whose face is a photograph: `points_in_photo` (its 59 points in photo pixels, e.g. a
+// .pts annotation or dlib's detection) become the neutral shape, turned upright and scaled to an
+// IOD of iod_px. Frames warp the photo itself through the mesh (skin, brows, lashes and lips as
+// photographed; the eyes inside the lids move with the head, as eyeballs do), so a detector or
+// a tracker meets real skin, and the truth stays exact: the material under each truth point is
+// the photographed point in every frame (issue 7: dlib reads the drawn faces 3.8-5.5 % IOD off,
+// real ones ~1.3 %). Expression style, timing and the mouth's interior come from (id, seed) as in
+// MakePerson. The photo's mouth should be closed: the lips part from where it shows them.
+// Throws expcap::Error for an empty photo, non-finite points, or an IOD under 10 photo pixels.
+Person MakePhotoPerson(int id, uint64_t seed, const cv::Mat& photo_bgr,
+                       const landmarks::Shape& points_in_photo, double iod_px = 100.0,
+                       std::string name = "");
 
 // The mean neutral 59-point face, in IOD units in the face frame (origin eye midpoint, IOD 1).
 landmarks::Shape MeanNeutralShape();
