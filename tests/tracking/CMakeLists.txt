@@ -10,3 +10,5 @@ expcap_add_test(tracking track_synthetic SRCS track_synthetic_test.cc contour_ch
   shape_constraint_test.cc
   LINK expcap::tracking expcap::samples)
 expcap_add_test(tracking track_real SRCS track_real_test.cc LINK expcap::tracking)
+expcap_add_test(tracking track_photo SRCS track_photo_test.cc
+  LINK expcap::tracking expcap::capture expcap::samples)
