@@ -130,13 +130,9 @@ if [[ "$parts" == *" photos "* ]]; then
   # clip and of the annotated slice, with dlib's points there as the truth of the first frame.
   # The truth after it is exact: the photographed skin under each point moves with the point.
   echo "-- generated clips of photographed faces (first frames of the real clips, dlib's points), vs truth"
-  mkdir -p "$out/photo"
   photos=()
   for v in "$data"/videos/*.mp4 "$data"/annotated/talking_dev.webm; do
-    [[ -f "$v" ]] || continue
-    n=$(basename "${v%.*}")
-    ffmpeg -v error -y -i "$v" -frames:v 1 "$out/photo/$n.png"
-    photos+=(--photo "$out/photo/$n.png")
+    [[ -f "$v" ]] && photos+=(--photo "$v")  # a video's first frame, dlib's points on it
   done
   for set in "blinks --blink-every 2 --talk 0.15" "turns --yaw 20 --blink-every 2 --talk 0.15"; do
     name=${set%% *}

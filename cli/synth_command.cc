@@ -17,6 +17,7 @@
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
 #include "expcap/capture/image_io.h"
+#include "expcap/capture/video_reader.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/samples/synthetic.h"
 #include "expcap/tracking/face_detector.h"
@@ -52,9 +53,23 @@ std::vector<samples::Person> PhotoPeople(const SynthArgs& args) {
   std::unique_ptr<tracking::FaceLandmarkDetector> detector;  // loaded when first needed
   for (size_t i = 0; i < args.photos.size(); ++i) {
     const std::string& file = args.photos[i];
-    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
-    const cv::Mat bgr = capture::ReadImage(file, cv::IMREAD_COLOR);
-    Require(!bgr.empty(), "synth: --photo: cannot read image '" + file + "'");
+    cv::Mat bgr;
+    if (IsImagePath(file)) {
+      cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
+      bgr = capture::ReadImage(file, cv::IMREAD_COLOR);
+      Require(!bgr.empty(), "synth: --photo: cannot read image '" + file + "'");
+    } else {
+      // A video: its first frame (the points, when given, are that frame's: a track's first).
+      std::unique_ptr<capture::VideoReader> reader;
+      try {
+        reader = capture::VideoReader::Open(file);
+      } catch (const Error& e) {
+        throw Error("synth: --photo '" + file + "' is neither an image nor a video: " + e.what());
+      }
+      capture::Frame frame;
+      Require(reader->Read(&frame), "synth: --photo: video '" + file + "' has no frame");
+      bgr = frame.bgr;
+    }
     landmarks::Shape points;
     if (!args.photo_points.empty()) {
       points = landmarks::ReadFirstShape(args.photo_points[i]);
@@ -227,7 +242,7 @@ void RegisterSynth(CLI::App& app, const GlobalFlags& flags) {
                   "Motion blur: exposure as a fraction of the frame interval (0..1)")
       ->capture_default_str();
   cmd->add_option("--photo", args->photos,
-                  "A photograph as a person's face (repeat for more people; replaces --people)")
+                  "A photograph (or a video's first frame) as a person's face (repeat for more people; replaces --people)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--photo-points", args->photo_points,
                   "The 59 or 68 points of each --photo (.pts, .csv, .json; default: dlib's detection)")

@@ -27,6 +27,12 @@ SYNTH="$OUT/synth"
 step 1 "synthesise sample videos -> $SYNTH"
 "$BIN" synth -o "$SYNTH" --people 3 --expressions happiness,anger,fear,surprise,neutral \
   --width 640 --height 480 --frames 75 --fps 25 --head-motion 1 --noise 2 --seed 1
+# A clip whose face is a photograph's (--photo): here one clip's first frame stands in for the
+# photo, its truth for the points; with a photo of your own (points from a file or dlib's
+# detection) the same command makes clips of a real face with exact truth.
+"$BIN" -q synth -o "$SYNTH/photo" --photo "$SYNTH/p01_neutral.mp4" \
+  --photo-points "$SYNTH/p01_neutral.truth.csv" --expressions happiness --frames 50 \
+  --blink-every 1 --talk 0.1 --seed 2
 
 # --- Step 2: what the capture library sees in one of them --------------------------------------
 step 2 "probe one clip"
@@ -53,6 +59,10 @@ done
   --csv "$TRACK/p00_happiness.auto.csv" --overlay "$TRACK/p00_happiness.overlay.mp4"
 "$BIN" compare "$TRACK/p00_happiness.auto.csv" "$SYNTH/p00_happiness.truth.csv" \
   --plot "$TRACK/p00_happiness.auto.error.png" | sed -n 's/^mean error */   --init auto on p00_happiness: mean error /p'
+"$BIN" -q track "$SYNTH/photo/p00_happiness.mp4" --init "$SYNTH/photo/p00_happiness.truth.csv" \
+  -o "$SYNTH/photo/p00_happiness.track.json" --csv "$SYNTH/photo/p00_happiness.track.csv"
+"$BIN" compare "$SYNTH/photo/p00_happiness.track.csv" "$SYNTH/photo/p00_happiness.truth.csv" |
+  sed -n 's/^mean error */   the --photo clip (smiling, blinking, talking): mean error /p'
 
 # --- Step 4: normalised motion and its segments (paper 6.2 step 1) ------------------------------
 MOTION="$OUT/motion"

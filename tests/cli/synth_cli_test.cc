@@ -66,6 +66,35 @@ TEST(SynthCli, PhotoClipHasThePhotosShapeAtFrameZero) {
   }
 }
 
+// A video as the photo: its first frame, with a track's first frame as its points.
+TEST(SynthCli, VideoFirstFrameAsThePhoto) {
+  TempDir dir;
+  const auto made = RunCommand(Expcap() + " synth -o " + Q(dir / "drawn") +
+                               " --people 1 --expressions neutral --frames 3 --iod 90");
+  ASSERT_EQ(made.exit_code, 0) << made.err;
+  const fs::path video = dir / "drawn" / "p00_neutral.mp4";
+  const fs::path points = dir / "drawn" / "p00_neutral.truth.csv";
+  const fs::path out = dir / "clips";
+  const auto r = RunCommand(Expcap() + " synth -o " + Q(out) + " --photo " + Q(video) +
+                            " --photo-points " + Q(points) +
+                            " --expressions neutral --frames 4 --head-motion 0 --iod 110");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const landmarks::Shape photo = landmarks::ReadFirstShape(points);
+  const landmarks::Shape t0 = landmarks::ReadFirstShape(out / "p00_neutral.truth.csv");
+  const double s = 110.0 / photo.InterOcularDistance();
+  for (int i = 1; i < landmarks::kNumPoints; ++i) {
+    EXPECT_NEAR((t0[i] - t0[0]).norm(), s * (photo[i] - photo[0]).norm(), 1e-3) << i;
+  }
+  // Neither an image nor a video: one line, nothing written.
+  const fs::path text = dir / "notes.txt";
+  std::ofstream(text) << "hello";
+  const auto bad = RunCommand(Expcap() + " synth -o " + Q(dir / "none") + " --photo " + Q(text));
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_THAT(bad.err, HasSubstr("neither an image nor a video"));
+  EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+  EXPECT_FALSE(fs::exists(dir / "none"));
+}
+
 TEST(SynthCli, BadPhotosAndPointsFailWithOneLineAndWriteNothing) {
   TempDir dir;
   const Photo photo = WritePhoto(dir);
