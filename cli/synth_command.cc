@@ -213,7 +213,8 @@ void RegisterSynth(CLI::App& app, const GlobalFlags& flags) {
   CLI::App* cmd = app.add_subcommand(
       "synth", "Generate synthetic face videos with exact 59-point ground truth");
   cmd->add_option("-o,--output", args->output, "Output folder (created if missing)")->required();
-  cmd->add_option("--people", args->people, "Number of different people")->capture_default_str();
+  CLI::Option* people =
+      cmd->add_option("--people", args->people, "Number of different people")->capture_default_str();
   cmd->add_option("--expressions", args->expressions,
                   "Comma-separated: happiness,anger,fear,surprise,neutral")
       ->capture_default_str();
@@ -242,8 +243,9 @@ void RegisterSynth(CLI::App& app, const GlobalFlags& flags) {
                   "Motion blur: exposure as a fraction of the frame interval (0..1)")
       ->capture_default_str();
   cmd->add_option("--photo", args->photos,
-                  "A photograph (or a video's first frame) as a person's face (repeat for more people; replaces --people)")
-      ->check(CLI::ExistingFile);
+                  "A photograph (or a video's first frame) as a person's face (repeat for more people; one person a photo)")
+      ->check(CLI::ExistingFile)
+      ->excludes(people);
   cmd->add_option("--photo-points", args->photo_points,
                   "The 59 or 68 points of each --photo (.pts, .csv, .json; default: dlib's detection)")
       ->check(CLI::ExistingFile);

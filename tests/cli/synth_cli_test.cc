@@ -124,6 +124,9 @@ TEST(SynthCli, BadPhotosAndPointsFailWithOneLineAndWriteNothing) {
   const fs::path off_pts = dir / "off.pts";
   landmarks::WritePts(off, off_pts);
   expect_error("--photo " + Q(photo.image) + " --photo-points " + Q(off_pts), "outside the photo");
+  // One person a photo: --people does not go with --photo.
+  expect_error("--people 2 --photo " + Q(photo.image) + " --photo-points " + Q(photo.points),
+               "--people excludes --photo");
   // No face for the detector to find.
   const fs::path blank = dir / "blank.png";
   cv::imwrite(blank.string(), cv::Mat(240, 320, CV_8UC3, cv::Scalar(128, 128, 128)));
