@@ -123,10 +123,6 @@ void RunTrack(TrackArgs a, const GlobalFlags& flags) {
   // --threads 1: the fit after the blocks on one thread, and no decoding ahead (same track).
   if (flags.threads == 1) a.options.threads = 1;
   video_options.gray = blocks && a.overlay.empty() && a.options.segment_every == 0;
-  // Decoding ahead on its own thread beside the two lanes: frames up to 960x540 on one decoder
-  // thread (capture::VideoReaderOptions::one_thread_max_pixels; wall time: the annotated slice
-  // 0.47 -> 0.46 s, a generated 640x480 clip 0.52 -> 0.47 s, cap12 0.78 s both; the same track).
-  if (blocks && flags.threads == 0) video_options.one_thread_max_pixels = int64_t{960} * 540;
   std::unique_ptr<capture::FrameSource> source = capture::OpenFrameSource(a.video, video_options);
   // Decoding ahead on its own thread (the second core) while the current frame is tracked.
   if (blocks && flags.threads != 1) {

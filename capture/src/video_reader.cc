@@ -179,8 +179,6 @@ cv::Mat Orient(cv::Mat stored, Orientation op) {
 
 void VideoReaderOptions::Check() const {
   Require(threads >= 0, "video reader: threads must be >= 0, got " + std::to_string(threads));
-  Require(one_thread_max_pixels >= 0, "video reader: one_thread_max_pixels must be >= 0, got " +
-                                          std::to_string(one_thread_max_pixels));
   Require(max_frame_pixels > 0, "video reader: max_frame_pixels must be > 0, got " +
                                     std::to_string(max_frame_pixels));
 }
@@ -195,7 +193,6 @@ class VideoReader::Impl {
 
   SourceInfo info;
   int64_t corrupt_packets = 0;
-  int decoder_threads = 0;  // as asked of libavcodec
 
  private:
   // After format_ is open: picks the video stream, opens its decoder, fills info.
@@ -343,11 +340,7 @@ void VideoReader::Impl::OpenStream(const VideoReaderOptions& options) {
   decoder_.reset(raw_decoder);
   rc = avcodec_parameters_to_context(decoder_.get(), par);
   if (rc < 0) Fail("bad codec parameters (" + ffmpeg::ErrorText(rc) + ")");
-  decoder_threads = options.threads == 0 && options.one_thread_max_pixels > 0 &&
-                            int64_t{par->width} * par->height <= options.one_thread_max_pixels
-                        ? 1
-                        : options.threads;
-  decoder_->thread_count = decoder_threads;
+  decoder_->thread_count = options.threads;
   decoder_->thread_type = FF_THREAD_FRAME | FF_THREAD_SLICE;
   decoder_->pkt_timebase = stream_->time_base;
   // FFmpeg's own check at frame allocation, for sizes that change in the middle of the stream.
@@ -665,6 +658,5 @@ bool VideoReader::Read(Frame* frame) { return impl_->Read(frame); }
 const SourceInfo& VideoReader::info() const { return impl_->info; }
 void VideoReader::SeekTo(double t_s) { impl_->SeekTo(t_s); }
 int64_t VideoReader::corrupt_packets() const { return impl_->corrupt_packets; }
-int VideoReader::decoder_threads() const { return impl_->decoder_threads; }
 
 }  // namespace expcap::capture

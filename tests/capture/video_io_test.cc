@@ -120,43 +120,6 @@ TEST(VideoIo, LastFramesNotLostWithBFrames) {
   for (size_t i = 1; i < got.size(); ++i) EXPECT_GT(got[i].timestamp_s, got[i - 1].timestamp_s);
 }
 
-// one_thread_max_pixels: small frames on one decoder thread, larger ones as asked (0: as many as
-// cores); the frames are the same either way, byte for byte, B-frames and all.
-TEST(VideoIo, OneDecoderThreadForSmallFramesGivesTheSameFrames) {
-  TempDir dir;
-  const auto path = dir / "small.mp4";
-  constexpr int kFrames = 23;
-  VideoWriterOptions writer;
-  writer.preset = "medium";  // B-frames: frame threading reorders most
-  WriteClip(path, PatternFrames(160, 120, kFrames), writer);
-  VideoReaderOptions many;
-  VideoReaderOptions small = many;
-  small.one_thread_max_pixels = 160 * 120;
-  VideoReaderOptions tiny = many;
-  tiny.one_thread_max_pixels = 160 * 120 - 1;
-  auto a = VideoReader::Open(path, many), b = VideoReader::Open(path, small),
-       c = VideoReader::Open(path, tiny);
-  EXPECT_EQ(a->decoder_threads(), 0);
-  EXPECT_EQ(b->decoder_threads(), 1);
-  EXPECT_EQ(c->decoder_threads(), 0);
-  VideoReaderOptions asked = small;
-  asked.threads = 3;  // an explicit count stands
-  EXPECT_EQ(VideoReader::Open(path, asked)->decoder_threads(), 3);
-  Frame fa, fb;
-  int n = 0;
-  while (a->Read(&fa)) {
-    ASSERT_TRUE(b->Read(&fb)) << n;
-    EXPECT_EQ(fa.timestamp_s, fb.timestamp_s) << n;
-    EXPECT_EQ(cv::norm(fa.bgr, fb.bgr, cv::NORM_INF), 0.0) << n;
-    ++n;
-  }
-  EXPECT_FALSE(b->Read(&fb));
-  EXPECT_EQ(n, kFrames);
-  VideoReaderOptions bad;
-  bad.one_thread_max_pixels = -1;
-  EXPECT_THROW(bad.Check(), Error);
-}
-
 TEST(VideoIo, SeekLandsOnTheRightFrame) {
   TempDir dir;
   const auto path = dir / "seek.mp4";

@@ -13,13 +13,6 @@ namespace expcap::capture {
 
 struct VideoReaderOptions {
   int threads = 0;  // decoder threads (frame threading); 0 = as many as cores
-  // With threads = 0: frames of at most this many pixels (width x height) are decoded on one
-  // thread (0: never). For a caller that decodes ahead on a thread of its own beside other work
-  // (capture/prefetch_source.h, `expcap track`): small frames decode fast enough on one, and
-  // libavcodec's frame threads cost CPU the other work wants. Measured with `expcap track` on 2
-  // cores (issue 7, bench/README.md session 11): one thread 0-10 % faster from 360x288 to 640x480,
-  // as fast at 960x540 (less CPU), 13-32 % slower at 1280x720 and 1920x1080.
-  int64_t one_thread_max_pixels = 0;
   // Apply the stream's display-matrix rotation (phone recordings are stored sideways with one) as
   // ffmpeg and players do, so frames, and every point measured on them, are upright. Multiples
   // of 90 degrees (with the matrix's mirroring) are applied exactly; another angle is refused
@@ -60,8 +53,6 @@ class VideoReader : public FrameSource {
 
   // Packets the decoder refused (corrupt data); skipped, not fatal.
   int64_t corrupt_packets() const;
-  // The decoder's thread count as asked of libavcodec (0: as many as cores).
-  int decoder_threads() const;
 
   class Impl;
 
