@@ -36,31 +36,15 @@ samples::ClipOptions TurningTalkingClip(samples::Expression e, uint64_t seed) {
   return o;
 }
 
-struct Score {
-  double mean = 0;  // NME over the tracked frames
-  int lost = 0;
-};
-
 // A blocks-alone track (no fit) from the true first frame.
-Score BlocksAlone(const samples::ClipGenerator& gen, double shape_tolerance_iod) {
+testing::TruthScore BlocksAlone(const samples::ClipGenerator& gen, double shape_tolerance_iod) {
   TrackVideoOptions options;
   options.refit_every = 0;
   options.tracker.shape_tolerance_iod = shape_tolerance_iod;
   testing::GeneratorSource source(gen);
   const landmarks::ShapeSequence track = TrackVideo(source, gen.TruthInImage(0), {}, options);
   EXPECT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
-  Score s;
-  int n = 0;
-  for (const auto& r : track.frames) {
-    if (!r.success) {
-      ++s.lost;
-      continue;
-    }
-    s.mean += landmarks::NormalizedMeanError(r.shape, gen.TruthInImage(static_cast<int>(r.frame_index)));
-    ++n;
-  }
-  s.mean /= std::max(1, n);
-  return s;
+  return testing::ScoreAgainstTruth(track, gen);
 }
 
 // The blocks alone slide off the lower lip as the mouth opens, and along the jaw as the head
@@ -74,14 +58,15 @@ TEST(ShapeConstraint, BlocksDriftLessOnTurningTalkingBlinkingFaces) {
     const samples::Person person = samples::MakePerson(person_id, 2000 + person_id, 80.0);
     for (samples::Expression e : {samples::Expression::kHappiness, samples::Expression::kSurprise}) {
       const samples::ClipGenerator gen(person, TurningTalkingClip(e, 11 + person_id));
-      const Score off = BlocksAlone(gen, 0.0);
-      const Score on = BlocksAlone(gen, BlockTrackerOptions{}.shape_tolerance_iod);
-      std::printf("person %d %-9s blocks alone: mean NME %.2f%% (%d lost) without the model, "
-                  "%.2f%% (%d lost) with\n",
+      const testing::TruthScore off = BlocksAlone(gen, 0.0);
+      const testing::TruthScore on = BlocksAlone(gen, BlockTrackerOptions{}.shape_tolerance_iod);
+      std::printf("person %d %-9s blocks alone: mean NME %.2f%% (%lld lost) without the model, "
+                  "%.2f%% (%lld lost) with\n",
                   person_id, std::string(samples::ExpressionName(e)).c_str(), 100 * off.mean,
-                  off.lost, 100 * on.mean, on.lost);
+                  static_cast<long long>(off.failed), 100 * on.mean,
+                  static_cast<long long>(on.failed));
       EXPECT_LT(on.mean, off.mean) << "person " << person_id << " " << samples::ExpressionName(e);
-      EXPECT_LE(on.lost, off.lost) << "person " << person_id << " " << samples::ExpressionName(e);
+      EXPECT_LE(on.failed, off.failed) << "person " << person_id << " " << samples::ExpressionName(e);
       sum_off += off.mean;
       sum_on += on.mean;
       ++clips;

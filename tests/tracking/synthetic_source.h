@@ -2,9 +2,12 @@
 // tests see exactly the generated pixels and can compare with exact ground truth.
 #pragma once
 
+#include <algorithm>
+#include <cstdint>
 #include <string>
 
 #include "expcap/capture/frame_source.h"
+#include "expcap/landmarks/shape.h"
 #include "expcap/samples/synthetic.h"
 
 namespace expcap::tracking::testing {
@@ -34,5 +37,29 @@ class GeneratorSource : public capture::FrameSource {
   capture::SourceInfo info_;
   int next_ = 0;
 };
+
+// A track of `gen`'s clip scored against its truth: the mean and worst NME (mean point distance /
+// the truth's outer-eye-corner distance) over the successful frames, and how many failed.
+struct TruthScore {
+  double mean = 0, worst = 0;
+  int64_t failed = 0;
+};
+inline TruthScore ScoreAgainstTruth(const landmarks::ShapeSequence& track,
+                                    const samples::ClipGenerator& gen) {
+  TruthScore s;
+  for (const auto& r : track.frames) {
+    if (!r.success) {
+      ++s.failed;
+      continue;
+    }
+    const double nme =
+        landmarks::NormalizedMeanError(r.shape, gen.TruthInImage(static_cast<int>(r.frame_index)));
+    s.mean += nme;
+    s.worst = std::max(s.worst, nme);
+  }
+  s.mean /= static_cast<double>(
+      std::max<int64_t>(1, static_cast<int64_t>(track.frames.size()) - s.failed));
+  return s;
+}
 
 }  // namespace expcap::tracking::testing

@@ -24,14 +24,9 @@
 namespace expcap::tracking {
 namespace {
 
-struct Score {
-  double mean = 0, worst = 0;
-  int64_t failed = 0;
-};
-
 // Tracks the clip with default options from `first` (or --init auto when absent) and scores every
 // frame against the truth (NME: mean point distance / the truth's outer-eye-corner distance).
-Score TrackAndScore(const samples::ClipGenerator& gen,
+testing::TruthScore TrackAndScore(const samples::ClipGenerator& gen,
                     const std::optional<landmarks::Shape>& first, FaceLandmarkDetector& detector) {
   testing::GeneratorSource source(gen);
   TrackVideoStats stats;
@@ -45,19 +40,7 @@ Score TrackAndScore(const samples::ClipGenerator& gen,
         return detector.Refit(bgr, box).shape_in_image;
       });
   EXPECT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
-  Score s;
-  for (const auto& r : track.frames) {
-    if (!r.success) {
-      ++s.failed;
-      continue;
-    }
-    const double nme =
-        landmarks::NormalizedMeanError(r.shape, gen.TruthInImage(static_cast<int>(r.frame_index)));
-    s.mean += nme;
-    s.worst = std::max(s.worst, nme);
-  }
-  s.mean /= std::max<int64_t>(1, static_cast<int64_t>(track.frames.size()) - s.failed);
-  return s;
+  return testing::ScoreAgainstTruth(track, gen);
 }
 
 TEST(TrackPhoto, RealSkinWithBlinksAndTalkingFollowsTheKnownMotion) {
@@ -90,8 +73,8 @@ TEST(TrackPhoto, RealSkinWithBlinksAndTalkingFollowsTheKnownMotion) {
       o.motion_blur = 0.5;
       o.seed = 100 + static_cast<uint64_t>(clips);
       const samples::ClipGenerator gen(person, o);
-      const Score given = TrackAndScore(gen, gen.TruthInImage(0), detector);
-      const Score from_auto = TrackAndScore(gen, std::nullopt, detector);
+      const testing::TruthScore given = TrackAndScore(gen, gen.TruthInImage(0), detector);
+      const testing::TruthScore from_auto = TrackAndScore(gen, std::nullopt, detector);
       // dlib's own error on the first frame: where --init auto starts.
       const auto first = detector.DetectLargest(gen.RenderFrame(0));
       ASSERT_TRUE(first.has_value()) << name;

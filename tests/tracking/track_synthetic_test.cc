@@ -19,12 +19,7 @@
 namespace expcap::tracking {
 namespace {
 
-struct Score {
-  double mean = 0, worst = 0;
-  int64_t lost = 0;
-};
-
-Score TrackAndScore(const samples::ClipGenerator& gen, const TrackVideoOptions& options,
+testing::TruthScore TrackAndScore(const samples::ClipGenerator& gen, const TrackVideoOptions& options,
                     FaceLandmarkDetector& detector) {
   testing::GeneratorSource source(gen);
   TrackVideoStats stats;
@@ -34,20 +29,8 @@ Score TrackAndScore(const samples::ClipGenerator& gen, const TrackVideoOptions& 
         return detector.Refit(bgr, box).shape_in_image;
       });
   EXPECT_GT(stats.refits, 0);  // the default re-anchoring really ran
-  Score s;
   EXPECT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
-  for (const auto& r : track.frames) {
-    if (!r.success) {
-      ++s.lost;
-      continue;
-    }
-    const double nme =
-        landmarks::NormalizedMeanError(r.shape, gen.TruthInImage(static_cast<int>(r.frame_index)));
-    s.mean += nme;
-    s.worst = std::max(s.worst, nme);
-  }
-  s.mean /= std::max<int64_t>(1, static_cast<int64_t>(track.frames.size()) - s.lost);
-  return s;
+  return testing::ScoreAgainstTruth(track, gen);
 }
 
 samples::ClipOptions SmallClip(samples::Expression e, uint64_t seed) {
@@ -75,11 +58,11 @@ TEST(TrackSynthetic, AllExpressionsSeveralPeopleUnderOnePercent) {
     const samples::Person person = samples::MakePerson(person_id, 1000 + person_id, 80.0);
     for (samples::Expression e : samples::kAllExpressions) {
       const samples::ClipGenerator gen(person, SmallClip(e, 7 + person_id));
-      const Score s = TrackAndScore(gen, options, detector);
+      const testing::TruthScore s = TrackAndScore(gen, options, detector);
       std::printf("person %d %-9s mean NME %.3f%%  max %.3f%%  lost %lld\n", person_id,
                   std::string(samples::ExpressionName(e)).c_str(), 100 * s.mean, 100 * s.worst,
-                  static_cast<long long>(s.lost));
-      EXPECT_EQ(s.lost, 0) << "person " << person_id << " " << samples::ExpressionName(e);
+                  static_cast<long long>(s.failed));
+      EXPECT_EQ(s.failed, 0) << "person " << person_id << " " << samples::ExpressionName(e);
       EXPECT_LT(s.worst, 0.05) << "person " << person_id << " " << samples::ExpressionName(e);
       sum += s.mean;
       worst = std::max(worst, s.worst);
