@@ -262,10 +262,8 @@ ClipGenerator::ClipGenerator(const Person& person, const ClipOptions& options) {
     // MakePhotoPerson: the photo, resampled into the texture frame, is the head (opaque: the
     // mesh's border vertices bound it) and, shown inside the lids, the eyeballs; the drawn
     // mouth interior stays. No drawn hair, so no hair truth.
-    Affine2d face_from_tex;
-    face_from_tex << 1.0 / tf.scale, 0, -tf.offset.x / tf.scale, 0, 1.0 / tf.scale,
-        -tf.offset.y / tf.scale;
-    const Affine2d photo_from_tex = landmarks::Compose(person.photo_from_face, face_from_tex);
+    const Affine2d photo_from_tex =
+        landmarks::Compose(person.photo_from_face, model->FaceFromTexture());
     cv::Mat map(2, 3, CV_64F);
     for (int r = 0; r < 2; ++r) {
       for (int c = 0; c < 3; ++c) map.at<double>(r, c) = photo_from_tex(r, c);
@@ -502,14 +500,11 @@ cv::Mat ClipGenerator::RenderFrame(int k, Shape* truth_in_image) const {
     for (int i : low) lower.push_back(internal::ToCv(verts_img[static_cast<size_t>(i)]));
     upper = internal::CatmullRom(upper, 8, false);
     lower = internal::CatmullRom(lower, 8, false);
-    if (photo) {
-      // The photographed lids and lashes move with the mesh; no drawn shadow or lines.
-      CompositeInside(m.images.eyeballs, image_from_tex, internal::CatmullRom(contour, 8, true),
-                      contour, {}, 0, frame);
-      continue;
-    }
+    // A photo's own lids and lashes move with the mesh: no drawn shadow under the lid, no lines.
     CompositeInside(m.images.eyeballs, image_from_tex, internal::CatmullRom(contour, 8, true),
-                    contour, upper, 0.035 * iod_img, frame);
+                    contour, photo ? std::vector<cv::Point2d>{} : upper,
+                    photo ? 0.0 : 0.035 * iod_img, frame);
+    if (photo) continue;
     DrawLine(frame, lower, cv::Scalar(m.person.look.skin[0] * 0.6, m.person.look.skin[1] * 0.55,
                                       m.person.look.skin[2] * 0.6),
              std::max(1.0, 0.008 * iod_img));
