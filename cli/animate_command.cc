@@ -112,7 +112,7 @@ void RunAnimate(const AnimateArgs& a, const GlobalFlags& flags) {
   const CaricatureMaker maker(a.caricature);
   const landmarks::Shape face =
       ReadOneFace(a.face, a.frame >= 0 ? std::optional<int64_t>(a.frame) : std::nullopt).shape_in_image;
-  const cv::Mat photo = a.hair.empty() ? cv::Mat() : ReadHairPhoto(a.hair);
+  const cv::Mat photo = a.hair.empty() ? cv::Mat() : ReadPhotoOrFirstFrame(a.hair, "--hair");
   const MadeCaricature car = maker.Make(face, photo);
   std::optional<normalize::Motion> motion;
   const averaging::Expression expression = LoadExpression(a, &motion);

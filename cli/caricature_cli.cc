@@ -5,8 +5,6 @@
 
 #include "cli_util.h"
 #include "expcap/base/error.h"
-#include "expcap/capture/image_folder_source.h"
-#include "expcap/capture/image_io.h"
 #include "expcap/caricature/hair.h"
 #include "expcap/landmarks/scheme.h"
 
@@ -104,18 +102,6 @@ MadeCaricature CaricatureMaker::Make(const lm::Shape& face_in_image, const cv::M
   out.in_image = out.caricature.in_image;
   if (!photo_bgr.empty()) out.hair_in_image = HairOnCaricature(photo_bgr, face_in_image, out.in_image);
   return out;
-}
-
-cv::Mat ReadHairPhoto(const std::string& path) {
-  cv::Mat photo = capture::ReadImage(path, cv::IMREAD_COLOR);
-  if (!photo.empty()) return photo;
-  try {
-    auto source = capture::OpenFrameSource(path);
-    capture::Frame frame;
-    if (source->Read(&frame)) return frame.bgr;
-  } catch (const Error&) {
-  }
-  throw Error("--hair " + path + ": neither an image OpenCV can read nor a video with a frame");
 }
 
 }  // namespace expcap::cli

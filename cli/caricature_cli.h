@@ -58,10 +58,6 @@ struct MadeCaricature {
 viz::MaskLayer HairOnCaricature(const cv::Mat& photo_bgr, const landmarks::Shape& face_in_image,
                                 const landmarks::Shape& caricature_in_image);
 
-// The photograph a face's points are on, for --hair: an image, or a video (its first frame, where
-// a track starts). Throws "--hair PATH: neither an image OpenCV can read nor a video with a frame".
-cv::Mat ReadHairPhoto(const std::string& path);
-
 // The flags resolved once: their eigenspace (--space, or the shipped one) and options; what every
 // command that makes a caricature (caricature, animate, caricature-video, speak) builds on.
 class CaricatureMaker {

@@ -9,6 +9,8 @@
 #include <system_error>
 
 #include "expcap/base/error.h"
+#include "expcap/capture/image_folder_source.h"
+#include "expcap/capture/image_io.h"
 
 namespace expcap::cli {
 
@@ -133,6 +135,18 @@ void ParseNeutralOption(const std::string& value, normalize::NeutralOptions* opt
     options->rule = normalize::NeutralRule::kFrame;
     options->frame = frame;
   }
+}
+
+cv::Mat ReadPhotoOrFirstFrame(const std::string& path, const std::string& option) {
+  cv::Mat photo = capture::ReadImage(path, cv::IMREAD_COLOR);
+  if (!photo.empty()) return photo;
+  try {
+    auto source = capture::OpenFrameSource(path);
+    capture::Frame frame;
+    if (source->Read(&frame)) return frame.bgr;
+  } catch (const Error&) {
+  }
+  throw Error(option + " " + path + ": neither an image OpenCV can read nor a video with a frame");
 }
 
 }  // namespace expcap::cli

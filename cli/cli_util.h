@@ -9,6 +9,7 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "expcap/normalize/motion.h"
 
@@ -36,6 +37,10 @@ std::string LowerExtension(const std::filesystem::path& path);
 // Whether `path` names a still image expcap reads (by extension: png, jpg/jpeg, bmp, tif/tiff,
 // webp, pgm, ppm: what OpenCV's imgcodecs decodes here).
 bool IsImagePath(const std::filesystem::path& path);
+
+// A photograph: an image, or a video's first frame (where a track starts), 8-bit BGR. Throws
+// "<option> PATH: neither an image OpenCV can read nor a video with a frame".
+cv::Mat ReadPhotoOrFirstFrame(const std::string& path, const std::string& option);
 
 // The inputs of a command that takes files and folders: a file as given (not checked here: the
 // caller says how a missing one is reported), a folder as its regular files that `keep` accepts,

@@ -106,7 +106,7 @@ void RunSpeak(const SpeakArgs& args, const GlobalFlags& flags) {
   }
 
   const FaceInput input = ReadOneFace(args.face, args.frame >= 0 ? std::optional<int64_t>(args.frame) : std::nullopt);
-  const cv::Mat photo = args.hair.empty() ? cv::Mat() : ReadHairPhoto(args.hair);
+  const cv::Mat photo = args.hair.empty() ? cv::Mat() : ReadPhotoOrFirstFrame(args.hair, "--hair");
   const MadeCaricature made = maker.Make(input.shape_in_image, photo);
   const caricature::Caricature& c = made.caricature;
   speech::SpeechRenderOptions render;

@@ -10,14 +10,11 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
-#include <opencv2/core/utils/logger.hpp>
 
 #include "cli_util.h"
 #include "commands.h"
 #include "expcap/base/atomic_file.h"
 #include "expcap/base/error.h"
-#include "expcap/capture/image_io.h"
-#include "expcap/capture/video_reader.h"
 #include "expcap/landmarks/formats.h"
 #include "expcap/samples/synthetic.h"
 #include "expcap/tracking/face_detector.h"
@@ -53,23 +50,7 @@ std::vector<samples::Person> PhotoPeople(const SynthArgs& args) {
   std::unique_ptr<tracking::FaceLandmarkDetector> detector;  // loaded when first needed
   for (size_t i = 0; i < args.photos.size(); ++i) {
     const std::string& file = args.photos[i];
-    cv::Mat bgr;
-    if (IsImagePath(file)) {
-      cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
-      bgr = capture::ReadImage(file, cv::IMREAD_COLOR);
-      Require(!bgr.empty(), "synth: --photo: cannot read image '" + file + "'");
-    } else {
-      // A video: its first frame (the points, when given, are that frame's: a track's first).
-      std::unique_ptr<capture::VideoReader> reader;
-      try {
-        reader = capture::VideoReader::Open(file);
-      } catch (const Error& e) {
-        throw Error("synth: --photo '" + file + "' is neither an image nor a video: " + e.what());
-      }
-      capture::Frame frame;
-      Require(reader->Read(&frame), "synth: --photo: video '" + file + "' has no frame");
-      bgr = frame.bgr;
-    }
+    const cv::Mat bgr = ReadPhotoOrFirstFrame(file, "synth: --photo");
     landmarks::Shape points;
     if (!args.photo_points.empty()) {
       points = landmarks::ReadFirstShape(args.photo_points[i]);

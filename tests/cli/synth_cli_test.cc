@@ -90,7 +90,7 @@ TEST(SynthCli, VideoFirstFrameAsThePhoto) {
   std::ofstream(text) << "hello";
   const auto bad = RunCommand(Expcap() + " synth -o " + Q(dir / "none") + " --photo " + Q(text));
   EXPECT_NE(bad.exit_code, 0);
-  EXPECT_THAT(bad.err, HasSubstr("neither an image nor a video"));
+  EXPECT_THAT(bad.err, HasSubstr("neither an image OpenCV can read nor a video"));
   EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
   EXPECT_FALSE(fs::exists(dir / "none"));
 }
@@ -113,7 +113,8 @@ TEST(SynthCli, BadPhotosAndPointsFailWithOneLineAndWriteNothing) {
   // Not an image.
   const fs::path junk = dir / "junk.png";
   std::ofstream(junk) << "not a png";
-  expect_error("--photo " + Q(junk) + " --photo-points " + Q(photo.points), "cannot read image");
+  expect_error("--photo " + Q(junk) + " --photo-points " + Q(photo.points),
+               "neither an image OpenCV can read nor a video");
   // A points file with the wrong count.
   const fs::path few = dir / "few.pts";
   std::ofstream(few) << "version: 1\nn_points: 3\n{\n1 2\n3 4\n5 6\n}\n";
