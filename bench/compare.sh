@@ -7,7 +7,8 @@
 #  - the real clips (../shared/data/videos): against dlib on every frame (bench/vs_reference.py:
 #    mean, p95, max, > 10 %, jitter of the stable points on still stretches);
 #  - generated clips with head turns, blinks, talking and motion blur, against their exact truth
-#    (expcap compare), from the true first frame and from --init auto;
+#    (expcap compare), from the true first frame (told it is skin, --given-points skin, as it is;
+#    and as features, the default for given points) and from --init auto;
 #  - the same from photographs (synth --photo: the real clips' first frames), with and without
 #    the head turns;
 #  - per clip, the frames with a part contour crossing itself or another part (expcap: found,
@@ -114,10 +115,11 @@ if [[ "$parts" == *" generated "* ]]; then
   for v in "$out"/gen/*.mp4; do
     n=$(basename "$v" .mp4)
     truth="$out/gen/$n.truth.csv"
-    "$expcap" -q track "$v" --init "$truth" -o "$out/$n.given.json"
+    "$expcap" -q track "$v" --init "$truth" --given-points skin -o "$out/$n.given.json"
+    "$expcap" -q track "$v" --init "$truth" -o "$out/$n.givenf.json"
     "$expcap" -q track "$v" --init auto -o "$out/$n.auto.json"
     "$expcap" -q track "$v" --tracker dlib --dlib-detect-every 1 -o "$out/$n.dlib1.json"
-    for m in given auto dlib1; do
+    for m in given givenf auto dlib1; do
       printf "%s %-6s " "$n" "$m"
       "$expcap" -q compare "$out/$n.$m.json" "$out/gen/$n.truth.json" --json |
         python3 -c 'import json,sys; j=json.load(sys.stdin); print("mean %.2f %% p95 %.2f %% max %.2f %%, failed %d" % (100*j["mean"], 100*j["p95"], 100*j["worst"], j["track_failures"]))'
@@ -144,11 +146,12 @@ if [[ "$parts" == *" photos "* ]]; then
     for v in "$out/photo_$name"/*.mp4; do
       n=$(basename "$v" .mp4)
       truth="$out/photo_$name/$n.truth.csv"
-      "$expcap" -q track "$v" --init "$truth" -o "$out/ph_$name.$n.given.json"
+      "$expcap" -q track "$v" --init "$truth" --given-points skin -o "$out/ph_$name.$n.given.json"
+      "$expcap" -q track "$v" --init "$truth" -o "$out/ph_$name.$n.givenf.json"
       "$expcap" -q track "$v" --init auto -o "$out/ph_$name.$n.auto.json"
       "$expcap" -q track "$v" --tracker dlib --dlib-detect-every 1 -o "$out/ph_$name.$n.dlib1.json"
       line="$n"
-      for m in given auto dlib1; do
+      for m in given givenf auto dlib1; do
         e=$("$expcap" -q compare "$out/ph_$name.$n.$m.json" "$out/photo_$name/$n.truth.json" --json |
           python3 -c 'import json,sys; print("%.2f" % (100 * json.load(sys.stdin)["mean"]))')
         line="$line $m $e %"
@@ -157,7 +160,7 @@ if [[ "$parts" == *" photos "* ]]; then
       done
       echo "$line"
     done
-    for m in given auto dlib1; do
+    for m in given givenf auto dlib1; do
       awk -v m="$m" -v s="${sum[$m]}" -v c="${count[$m]}" 'BEGIN {printf "   %s: mean over %d clips %.2f %%\n", m, c, s / c}'
     done
     unset sum count

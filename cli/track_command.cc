@@ -39,6 +39,7 @@ struct TrackArgs {
   std::string model;
   bool no_autorotate = false;
   int dlib_detect_every = 0;
+  std::string given_points;  // --given-points; empty: not given (features)
   tracking::TrackVideoOptions options;
 };
 
@@ -74,6 +75,7 @@ std::string SettingsJson(const TrackArgs& a) {
     j["segment_every"] = a.options.segment_every;
     j["redetect_every"] = a.options.redetect_every;
     j["refit_every"] = a.options.refit_every;
+    if (a.init != "auto") j["given_points"] = a.given_points.empty() ? "features" : a.given_points;
     j["motion_noise"] = a.options.fusion.motion_noise_iod;
     j["fit_noise"] = a.options.fusion.fit_noise_iod;
     j["fit_noise_jaw"] = a.options.fusion.fit_noise_jaw_iod;
@@ -90,11 +92,17 @@ std::string SettingsJson(const TrackArgs& a) {
 void CheckArgs(const TrackArgs& a) {
   Require(a.tracker == "blockmatch" || a.tracker == "dlib",
           "--tracker: unknown tracker '" + a.tracker + "' (blockmatch, dlib)");
+  Require(a.given_points.empty() || a.given_points == "features" || a.given_points == "skin",
+          "--given-points: unknown kind '" + a.given_points + "' (features, skin)");
+  Require(a.given_points.empty() || a.init != "auto",
+          "--given-points: only with --init FILE (detected points are dlib's features)");
   a.options.Check();
 }
 
 void RunTrack(TrackArgs a, const GlobalFlags& flags) {
   CheckArgs(a);
+  a.options.given_points =
+      a.given_points == "skin" ? tracking::GivenPoints::kSkin : tracking::GivenPoints::kFeatures;
   // Outputs are checked before anything is read or written: none may be an input or another output.
   RequireExtension(a.output, {".json"}, "--output", "a .json track");
   RequireOutputFolder(a.output, "--output");
@@ -266,6 +274,11 @@ void RegisterTrack(CLI::App& app, const GlobalFlags& flags) {
                   "First-frame points: 'auto' (dlib detector) or a points file (.json, .csv, "
                   ".pts with 59 or 68 points)")
       ->capture_default_str();
+  cmd->add_option("--given-points", args->given_points,
+                  "What the --init FILE points mark: 'features' (where the eye corners, lids, "
+                  "lips, brows and jaw outline look to be, as people and dlib mark them) or 'skin' "
+                  "(material points: markers on the face, a generated clip's truth); skin trusts "
+                  "a point's block while it looks as it did in the first frame (default: features)");
   cmd->add_option("-o,--output", args->output, "Track as JSON (points in image pixels)")
       ->required();
   cmd->add_option("--csv", args->csv, "Also write the track CSV (point-scheme.md)");

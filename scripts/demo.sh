@@ -39,7 +39,9 @@ step 2 "probe one clip"
 "$BIN" probe --count "$SYNTH/p00_happiness.mp4"
 
 # --- Step 3: track every clip (paper 6.1) and score it against its ground truth ---------------
-# Started from the true first-frame points (--init FILE), as in the paper; error = mean point
+# Started from the true first-frame points (--init FILE), as in the paper; they are skin points
+# (the generator moves the texture under each point with it: --given-points skin; a person's
+# clicks on a real face are features, the default). Error = mean point
 # distance over the inter-ocular distance (outer eye corners). One clip also from --init auto
 # (dlib), with an overlay video and an error plot to look at.
 TRACK="$OUT/track"
@@ -48,7 +50,8 @@ step 3 "track the clips -> $TRACK"
 printf '   %-16s %10s %10s %10s\n' clip "mean err" "p95 err" "worst"
 for video in "$SYNTH"/p*_*.mp4; do
   name=$(basename "$video" .mp4)
-  "$BIN" -q track "$video" --init "$SYNTH/$name.truth.csv" -o "$TRACK/$name.json" --csv "$TRACK/$name.csv"
+  "$BIN" -q track "$video" --init "$SYNTH/$name.truth.csv" --given-points skin -o "$TRACK/$name.json" \
+    --csv "$TRACK/$name.csv"
   "$BIN" compare "$TRACK/$name.csv" "$SYNTH/$name.truth.csv" > "$TRACK/$name.compare.txt"
   mean=$(sed -n 's/^mean error *//p' "$TRACK/$name.compare.txt")
   p95=$(sed -n 's/^95th percentile *//p' "$TRACK/$name.compare.txt")
@@ -60,7 +63,7 @@ done
 "$BIN" compare "$TRACK/p00_happiness.auto.csv" "$SYNTH/p00_happiness.truth.csv" \
   --plot "$TRACK/p00_happiness.auto.error.png" | sed -n 's/^mean error */   --init auto on p00_happiness: mean error /p'
 "$BIN" -q track "$SYNTH/photo/p00_happiness.mp4" --init "$SYNTH/photo/p00_happiness.truth.csv" \
-  -o "$SYNTH/photo/p00_happiness.track.json" --csv "$SYNTH/photo/p00_happiness.track.csv"
+  --given-points skin -o "$SYNTH/photo/p00_happiness.track.json" --csv "$SYNTH/photo/p00_happiness.track.csv"
 "$BIN" compare "$SYNTH/photo/p00_happiness.track.csv" "$SYNTH/photo/p00_happiness.truth.csv" |
   sed -n 's/^mean error */   the --photo clip (smiling, blinking, talking): mean error /p'
 

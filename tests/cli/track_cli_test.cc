@@ -97,6 +97,30 @@ TEST_F(TrackCli, InitAutoFindsTheGeneratedFace) {
   EXPECT_EQ(cmp.track_failures, 0);
 }
 
+// A generated clip's truth is the skin under each point: told so (--given-points skin), the
+// track keeps the blocks where they look as given and is closer to the truth than with the
+// points taken for features (the default, right for real faces: tracking/README.md).
+TEST_F(TrackCli, GivenSkinPointsFollowTheGeneratedSkin) {
+  const fs::path skin = Dir() / "skin.json", features = Dir() / "features.json";
+  const std::string base = Expcap() + " track " + Q(clip_.video) + " --init " + Q(clip_.truth_csv);
+  const auto a = RunCommand(base + " --given-points skin -o " + Q(skin));
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  const auto b = RunCommand(base + " -o " + Q(features));
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  const landmarks::ShapeSequence truth = landmarks::ReadSequenceJson(clip_.truth_json);
+  const landmarks::ShapeSequence s = landmarks::ReadSequenceJson(skin), f = landmarks::ReadSequenceJson(features);
+  const double es = landmarks::CompareSequences(s, truth).mean_nme;
+  const double ef = landmarks::CompareSequences(f, truth).mean_nme;
+  std::printf("generated clip, --init truth: as skin points mean NME %.3f %%, as features %.3f %%\n",
+              100 * es, 100 * ef);
+  EXPECT_LT(es, ef);
+  EXPECT_LT(es, 0.015);
+  EXPECT_NE(s.meta.settings_json.find("\"given_points\":\"skin\""), std::string::npos)
+      << s.meta.settings_json;
+  EXPECT_NE(f.meta.settings_json.find("\"given_points\":\"features\""), std::string::npos)
+      << f.meta.settings_json;
+}
+
 TEST_F(TrackCli, DlibBaselineRuns) {
   const fs::path json = Dir() / "dlib.json";
   const auto r = RunCommand(Expcap() + " track " + Q(clip_.video) + " --tracker dlib -o " + Q(json));
@@ -131,6 +155,9 @@ TEST_F(TrackCli, BadInputsGiveOneLineErrors) {
   expect_error(Q(clip_.video) + " --init " + Q(Dir() / "outside.pts"), "outside");
   expect_error(Q(clip_.video) + " --init auto --tracker lk", "--tracker");
   expect_error(Q(clip_.video) + " --init auto --block 12", "block");
+  expect_error(Q(clip_.video) + " --init auto --given-points skin", "--given-points: only with --init FILE");
+  expect_error(Q(clip_.video) + " --init " + Q(clip_.truth_csv) + " --given-points bone",
+               "--given-points: unknown kind 'bone'");
   // A video without a face.
   {
     auto w = capture::VideoWriter::Open(Dir() / "noface.mp4", 320, 240);

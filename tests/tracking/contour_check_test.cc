@@ -70,12 +70,11 @@ TEST(ContourCheck, FoldedFitsAreNeverWrittenAndTheBlocksRepairThem) {
     const lm::Shape truth = gen.TruthInImage(k);
     return k >= 8 && k <= 10 ? FoldMouth(truth) : truth;
   };
-  // With the fit's offset fixed: the offset that follows the fit where the blocks match their
-  // first frame (RefitBiasOptions::follow_rate) absorbs part of the fold on one of the three
-  // frames, and this test is about the repair of the ones that reach the track.
-  TrackVideoOptions fixed_offset;
-  fixed_offset.tracker.refit_bias.follow_rate = 0;
-  const TrackRun r = TrackWith(gen, gen.TruthInImage(0), refit, fixed_offset);
+  // Given points as features (the default): the fit's offset is fixed after the first fits. (As
+  // skin points, GivenPoints::kSkin, the offset that follows the fit where the blocks match their
+  // first frame absorbs part of the fold on one of the three frames; this test is about the
+  // repair of the ones that reach the track.)
+  const TrackRun r = TrackWith(gen, gen.TruthInImage(0), refit);
   ASSERT_EQ(static_cast<int>(r.track.frames.size()), gen.num_frames());
   EXPECT_EQ(calls, gen.num_frames() - 1);
   EXPECT_GE(r.stats.crossing_frames, 3);

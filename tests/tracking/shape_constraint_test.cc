@@ -198,8 +198,9 @@ std::vector<double> Fused(const samples::ClipGenerator& gen, const TrackVideoOpt
 }
 
 // dlib's error on these faces is not a constant offset: it moves with the turn and the
-// expression (its brows go 5-10 % IOD off the truth in a surprise). Where a point's first-frame
-// template still matches it, the tracker is right and the fit's offset follows the disagreement
+// expression (its brows go 5-10 % IOD off the truth in a surprise). Given skin points
+// (GivenPoints::kSkin, as the generator's truth is): where a point's first-frame template still
+// matches it, the tracker is right and the fit's offset follows the disagreement
 // (RefitBiasOptions::follow_rate); a fixed offset (0) imports the fit's changing error. Scored
 // on the frames both tracks kept (the surprise clips lose 20-37 of 60 frames either way: the
 // wide-open mouth with blur and a turn fails the match checks, and the face is not re-detected
@@ -211,10 +212,12 @@ TEST(ShapeConstraint, FitOffsetFollowsTheFitsErrorWhereTheBlocksMatchTheirFirstF
     const samples::Person person = samples::MakePerson(person_id, 2000 + person_id, 80.0);
     for (samples::Expression e : {samples::Expression::kHappiness, samples::Expression::kSurprise}) {
       const samples::ClipGenerator gen(person, TurningTalkingClip(e, 11 + person_id));
-      TrackVideoOptions fixed;
+      TrackVideoOptions follow;
+      follow.given_points = GivenPoints::kSkin;  // the truth is skin
+      TrackVideoOptions fixed = follow;
       fixed.tracker.refit_bias.follow_rate = 0;
       const std::vector<double> a = Fused(gen, fixed, detector);
-      const std::vector<double> b = Fused(gen, TrackVideoOptions{}, detector);
+      const std::vector<double> b = Fused(gen, follow, detector);
       ASSERT_EQ(a.size(), b.size());
       double mean_a = 0, mean_b = 0;
       int both = 0, lost_a = 0, lost_b = 0;

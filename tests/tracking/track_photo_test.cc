@@ -24,8 +24,17 @@
 namespace expcap::tracking {
 namespace {
 
-// Tracks the clip with default options from `first` (or --init auto when absent) and scores every
-// frame against the truth (NME: mean point distance / the truth's outer-eye-corner distance).
+// Default options, the given first points being skin points (GivenPoints::kSkin): the truth is
+// the photographed skin under each point. As features (the default for given points) the bench's
+// blinking clips are 1.45 % off instead of 1.05 % (bench/README.md, session 12).
+TrackVideoOptions SkinPoints() {
+  TrackVideoOptions o;
+  o.given_points = GivenPoints::kSkin;
+  return o;
+}
+
+// Tracks the clip from `first` (or --init auto when absent) and scores every frame against the
+// truth (NME: mean point distance / the truth's outer-eye-corner distance).
 testing::TruthScore TrackAndScore(const samples::ClipGenerator& gen,
                     const std::optional<landmarks::Shape>& first, FaceLandmarkDetector& detector) {
   testing::GeneratorSource source(gen);
@@ -35,7 +44,7 @@ testing::TruthScore TrackAndScore(const samples::ClipGenerator& gen,
       [&](const cv::Mat& bgr, const std::optional<landmarks::Shape>& last) {
         return Redetect(detector, bgr, last);
       },
-      TrackVideoOptions{}, {}, {}, &stats,
+      SkinPoints(), {}, {}, &stats,
       [&](const cv::Mat& bgr, const cv::Rect& box) -> std::optional<landmarks::Shape> {
         return detector.Refit(bgr, box).shape_in_image;
       });

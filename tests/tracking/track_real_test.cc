@@ -11,9 +11,11 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <numbers>
 #include <optional>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "expcap/capture/video_reader.h"
@@ -100,7 +102,8 @@ SliceTruth ReadSliceTruth(const std::filesystem::path& csv) {
 // The slice tracked as `expcap track` does (luma frames, dlib's predictor as the fit): --init auto
 // (`first` empty) or from given first-frame points.
 landmarks::ShapeSequence TrackSlice(const std::filesystem::path& video, FaceLandmarkDetector& detector,
-                                    const std::optional<landmarks::Shape>& first) {
+                                    const std::optional<landmarks::Shape>& first,
+                                    const TrackVideoOptions& options = {}) {
   capture::VideoReaderOptions vo;
   vo.gray = true;  // as expcap track reads it
   auto source = capture::VideoReader::Open(video, vo);
@@ -109,7 +112,7 @@ landmarks::ShapeSequence TrackSlice(const std::filesystem::path& video, FaceLand
       [&](const cv::Mat& image, const std::optional<landmarks::Shape>& last) {
         return Redetect(detector, image, last);
       },
-      TrackVideoOptions{}, {}, {}, nullptr,
+      options, {}, {}, nullptr,
       [&](const cv::Mat& image, const cv::Rect& box) -> std::optional<landmarks::Shape> {
         return detector.Refit(image, box).shape_in_image;
       });
@@ -185,12 +188,15 @@ TEST(TrackReal, AnnotatedSliceIsAccurateAndDoesNotJump) {
   EXPECT_LT(s.worst_jump, 0.08);    // dlib per frame: 0.052
 }
 
-// Given first points on a real face: the slice started from the detector's first-frame points
-// given as the first shape (the path of `expcap track --init FILE`: an offset fit -> track kept
-// per point, and the fusion's dead zone). The dead zone applies only where the point's first-frame
-// template still matches it (TrackVideoOptions::given_points_dead_zone_iod): 1.418 % (1.588 %
-// with the dead zone on every point, session 6; --init auto 1.159 %).
-TEST(TrackReal, AnnotatedSliceFromGivenPointsKeepsTheDeadZoneToMatchingPoints) {
+// Given first points on a real face (the path of `expcap track --init FILE`): the slice started
+// from the detector's first-frame points, as detected and with every point moved by 1-4 % IOD in
+// a fixed random direction (another annotator's convention; the score removes each point's
+// median offset, so a convention kept through the clip costs nothing). As features (the default,
+// TrackVideoOptions::given_points) the fit's offset is learned from the first fits and the fit
+// then corrects the blocks as with --init auto: 1.173 / 1.180 % (--init auto 1.158 %). As skin
+// points the blocks are kept where they look as they did (the generated clips' rule): 1.569 /
+// 1.283 %, the chin alone 6.4 % (it slides along the jaw's outline, its block along the skin).
+TEST(TrackReal, AnnotatedSliceFromGivenFeaturePointsIsAsAccurateAsFromDetectedOnes) {
   EXPCAP_REQUIRE_SHARED_DATA("annotated/talking_dev.truth.csv");
   const auto dir = expcap::testing::SharedDataDir() / "annotated";
   const SliceTruth truth = ReadSliceTruth(dir / "talking_dev.truth.csv");
@@ -203,14 +209,29 @@ TEST(TrackReal, AnnotatedSliceFromGivenPointsKeepsTheDeadZoneToMatchingPoints) {
   ASSERT_TRUE(first_frames->Read(&frame0));
   const auto d = detector.DetectLargest(capture::Pixels(frame0));
   ASSERT_TRUE(d.has_value());
-  const landmarks::ShapeSequence track = TrackSlice(dir / "talking_dev.webm", detector, d->shape_in_image);
-  ASSERT_EQ(track.frames.size(), 1000u);
-  for (const auto& r : track.frames) ASSERT_TRUE(r.success) << "frame " << r.frame_index;
-  const SliceScore s = ScoreSlice(truth, track);
-  std::printf("annotated slice from given points: mean %.3f %%, max %.2f %% (frame %d)\n", 100 * s.mean,
-              100 * s.worst, s.worst_frame);
-  EXPECT_LT(s.mean, 0.0150);
-  EXPECT_LT(s.worst, 0.05);
+  landmarks::Shape moved = d->shape_in_image;
+  cv::RNG rng(7);
+  const double iod = moved.InterOcularDistance();
+  for (int i = 0; i < landmarks::kNumPoints; ++i) {
+    const double a = rng.uniform(0.0, 2.0 * std::numbers::pi), r = rng.uniform(0.01, 0.04) * iod;
+    moved[i] += Eigen::Vector2d(r * std::cos(a), r * std::sin(a));
+  }
+  TrackVideoOptions skin;
+  skin.given_points = GivenPoints::kSkin;
+  for (const auto& [first, name] : {std::pair{d->shape_in_image, "detected"}, std::pair{moved, "moved"}}) {
+    const landmarks::ShapeSequence features = TrackSlice(dir / "talking_dev.webm", detector, first);
+    const landmarks::ShapeSequence as_skin = TrackSlice(dir / "talking_dev.webm", detector, first, skin);
+    ASSERT_EQ(features.frames.size(), 1000u);
+    ASSERT_EQ(as_skin.frames.size(), 1000u);
+    for (const auto& r : features.frames) ASSERT_TRUE(r.success) << name << " frame " << r.frame_index;
+    const SliceScore f = ScoreSlice(truth, features), k = ScoreSlice(truth, as_skin);
+    std::printf("annotated slice from given points (%s): as features mean %.3f %%, max %.2f %% "
+                "(frame %d); as skin points mean %.3f %%\n",
+                name, 100 * f.mean, 100 * f.worst, f.worst_frame, 100 * k.mean);
+    EXPECT_LT(f.mean, 0.0125) << name;  // --init auto: 1.158 %; dlib per frame 1.32 %
+    EXPECT_LT(f.worst, 0.035) << name;
+    EXPECT_LT(f.mean, k.mean - 0.0005) << name;
+  }
 }
 
 }  // namespace

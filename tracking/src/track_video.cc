@@ -205,20 +205,24 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
   // Detected first points follow the refitter's own convention: no offset to keep
   // (RefitBiasOptions, block_tracker.h); re-anchoring then moves points onto the fit as before.
   if (!first_shape_in_image) tracker_options.refit_bias.enabled = false;
+  // Given skin points keep the blocks where they look as given (GivenPoints::kSkin); given
+  // features learn the fit's offset from them once and are then corrected as detected ones.
+  const bool given_skin = first_shape_in_image && options.given_points == GivenPoints::kSkin;
+  if (!given_skin) tracker_options.refit_bias.follow_rate = 0;
   BlockTracker tracker(tracker_options);
   tracker.Start(capture::Pixels(frame), first);  // validates the points against the frame
   PointFusionOptions fusion_options = options.fusion;
-  if (first_shape_in_image) fusion_options.dead_zone_iod = options.given_points_dead_zone_iod;
+  if (given_skin) fusion_options.dead_zone_iod = options.given_points_dead_zone_iod;
   PointFusion fusion(fusion_options);
   fusion.Reset(first);
   const auto crossings = [&](const landmarks::Shape& s) {
     return landmarks::FindContourCrossings(s, options.contour_tolerance_iod);
   };
   int since_fit = 0;  // frames tracked since the last fit
-  // With given first points the hold is off: the fit's offset that follows its disagreement with
+  // With given skin points the hold is off: the fit's offset that follows its disagreement with
   // the blocks (RefitBiasOptions::follow_rate) chases the step each new box makes (the annotated
   // slice from given points 1.403 % without, 1.510 / 1.572 % with a hold of 0.02 / 0.03 IOD).
-  FitBox fit_box(first_shape_in_image ? 0.0 : options.fit_box_hold_iod);
+  FitBox fit_box(given_skin ? 0.0 : options.fit_box_hold_iod);
   // The second thread for the periodic fit (options.threads = 2), made when there is a refitter.
   std::unique_ptr<TwoLanes> lanes;
   if (refit && options.refit_every > 0 && options.threads == 2) lanes = std::make_unique<TwoLanes>();
@@ -418,9 +422,9 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
           fit_now();
         }
         if (target) {
-          if (first_shape_in_image) {
-            // Given points: the dead zone only where the point still looks as it did when it
-            // was given (TrackVideoOptions::given_points_dead_zone_iod).
+          if (given_skin) {
+            // Given skin points: the dead zone only where the point still looks as it did when
+            // it was given (TrackVideoOptions::given_points_dead_zone_iod).
             std::array<double, landmarks::kNumPoints> dead_zone{};
             for (size_t k = 0; k < dead_zone.size(); ++k) {
               dead_zone[k] = tracker.last_first_ncc()[k] >= tracker_options.refit_bias.follow_min_ncc

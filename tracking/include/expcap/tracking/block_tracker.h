@@ -71,7 +71,9 @@ struct RefitBiasOptions {
   // TrackSynthetic 0.553 -> 0.463 % mean, worst frame 3.94 -> 3.83 %. Rates
   // 0.1 / 0.3 and 0.85 / 0.95 NCC were each worse on one of the three; with --init auto (no
   // offset) the same rule put the slice at 1.24-1.73 % (real faces: dlib is the better
-  // measurement even where the blocks match their first frame).
+  // measurement even where the blocks match their first frame). Session 12: given points are
+  // features by default (TrackVideoOptions::given_points), and TrackVideo sets this to 0 for
+  // them; the rule serves given skin points (GivenPoints::kSkin, the generated clips' truth).
   double follow_rate = 0.2;
   double follow_min_ncc = 0.9;
 };

@@ -17,8 +17,36 @@
 
 namespace expcap::tracking {
 
+// What given first points (TrackVideo's first_shape_in_image, `expcap track --init FILE`) mark.
+// It decides how far the blocks are trusted against the fit (tracking/README.md, "Given points:
+// features or skin").
+enum class GivenPoints {
+  // Where the features look to be: the eye corners, the lid margins, the lips' edges, the brows,
+  // the jaw's outline, as people and dlib's model mark them. Such a point slides over the skin as
+  // the face moves (the chin along the jaw's outline when the mouth opens), and a block tracks the
+  // skin, so after the fit's offset from the given convention is learned (RefitBiasOptions:
+  // the first average_refits fits) the fit corrects the blocks as with --init auto. Measured
+  // (session 12) on the annotated slice from dlib's first-frame points, as given and with each
+  // point moved by a random 1-4 % IOD (another convention): 1.17-1.19 % (skin rules 1.28-1.57 %,
+  // the chin alone 2.75 against 6.39 %); the 7 real clips from their first frame so moved, against
+  // dlib per frame with each point's median offset removed: 0.67-1.24 % mean and no frame over
+  // 10 % (skin rules 1.18-2.09 %, 6 frames over 10 % on lp_d6).
+  kFeatures,
+  // Material points of the skin: markers drawn on the face, or a generated clip's truth (the
+  // texture under each point moves with it: samples/, `expcap synth`). Where a point's block still
+  // matches its first-frame template, the fit's disagreement is taken for the fit's error: its
+  // offset follows it (RefitBiasOptions::follow_rate) and the fusion ignores the first
+  // given_points_dead_zone_iod of it. Generated clips from their true first frame (session 11,
+  // bench/compare.sh): photographed faces with blinks and talking 1.05 % (features: 1.45 %), with
+  // 20-degree turns too 1.93 % (3.13 %), drawn faces 2.33 % (3.94 %).
+  kSkin,
+};
+
 struct TrackVideoOptions {
   BlockTrackerOptions tracker;
+  // What given first points mark; not used with detected ones (--init auto, which are dlib's
+  // features in its own convention).
+  GivenPoints given_points = GivenPoints::kFeatures;
   // Colour segmentation (6.1 step 1) every this many frames (0: off). A frame whose segmentation
   // finds no face, or whose tracked eye corners fall outside the face mask, is lost. Off by
   // default: it cost more than the block matching (0.5-1.4 ms/frame, perf on the annotated
@@ -36,7 +64,7 @@ struct TrackVideoOptions {
   // ... and also on a frame whose mean match confidence fell this much below its running mean.
   double refit_confidence_drop = 0.05;
   PointFusionOptions fusion;
-  // With given first points (a user's convention, not dlib's) the fusion ignores the first this
+  // With given skin points (GivenPoints::kSkin) the fusion ignores the first this
   // many IOD of each disagreement (PointFusionOptions::dead_zone_iod): dlib's expression-dependent
   // error on top of the learned offset (RefitBiasOptions::follow_rate) is not imported, drift
   // beyond it still is corrected. Measured with the offset following (session 6): 0.02 / 0.025 /
@@ -76,8 +104,8 @@ struct TrackVideoOptions {
   // jitter on the real clips' still stretches (vs dlib per frame on the same frames) cap13
   // 0.248 -> 0.231 % (dlib 0.242 %), cap12 0.241 -> 0.216 %, lp_d3 0.207 -> 0.181 %, lp_d6 0.320 ->
   // 0.277 %, the annotated slice 1.163 -> 1.158 % (tracking/README.md, session 9); 0.02: cap13
-  // 0.236 %, slice 1.161 %. Not with given first points (their fit offset chases each new box's
-  // step: the slice from given points 1.403 -> 1.572 %): there the box is never held.
+  // 0.236 %, slice 1.161 %. Not with given skin points (GivenPoints::kSkin: their fit offset
+  // follows, and chases each new box's step: the slice from given points 1.403 -> 1.572 %).
   double fit_box_hold_iod = 0.03;
   int64_t max_frames = -1;  // stop after this many frames (-1: whole source)
   void Check() const;       // throws expcap::Error naming the bad field
