@@ -4,6 +4,7 @@
 // truth point is the same in every frame (up to bilinear resampling).
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numbers>
 
 #include <Eigen/LU>
@@ -176,10 +177,31 @@ std::vector<cv::Point> Fixed(const std::vector<cv::Point2d>& pts, cv::Point2d or
   return out;
 }
 
-// Shows `layer_tex` (texture frame, moved rigidly by image_from_tex) inside the closed outline
-// (image pixels), optionally darkened by `shadow_line` (image pixels) of width shadow_px.
-void CompositeInside(const cv::Mat& layer_tex, const Affine2d& image_from_tex,
-                     const std::vector<cv::Point2d>& smooth, const std::vector<cv::Point2d>& poly,
+// The image pixels of `roi` of a layer (CV_8UC3).
+using LayerFn = std::function<cv::Mat(const cv::Rect& roi)>;
+
+// `layer_tex` (texture frame) moved rigidly by image_from_tex.
+LayerFn RigidLayer(const cv::Mat& layer_tex, const Affine2d& image_from_tex) {
+  return [&layer_tex, image_from_tex](const cv::Rect& roi) {
+    // Texture position of roi pixel (x, y) = tex_from_image (x + rx, y + ry).
+    const Affine2d tex_from_image = landmarks::Inverse(image_from_tex);
+    cv::Mat m(2, 3, CV_64F);
+    for (int r = 0; r < 2; ++r) {
+      m.at<double>(r, 0) = tex_from_image(r, 0);
+      m.at<double>(r, 1) = tex_from_image(r, 1);
+      m.at<double>(r, 2) = tex_from_image(r, 2) + tex_from_image(r, 0) * roi.x + tex_from_image(r, 1) * roi.y;
+    }
+    cv::Mat layer;
+    cv::warpAffine(layer_tex, layer, m, roi.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                   cv::BORDER_REPLICATE);
+    return layer;
+  };
+}
+
+// Shows the layer inside the closed outline (image pixels), optionally darkened by `shadow_line`
+// (image pixels) of width shadow_px.
+void CompositeInside(const LayerFn& layer_of, const std::vector<cv::Point2d>& smooth,
+                     const std::vector<cv::Point2d>& poly,
                      const std::vector<cv::Point2d>& shadow_line, double shadow_px, cv::Mat& frame) {
   double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
   for (const auto& p : smooth) {
@@ -202,17 +224,7 @@ void CompositeInside(const cv::Mat& layer_tex, const Affine2d& image_from_tex,
                   cv::Scalar(255), std::max(1, cvRound(shadow_px)), cv::LINE_AA, kShift);
     cv::GaussianBlur(shadow, shadow, cv::Size(), std::max(0.5, 0.5 * shadow_px));
   }
-  // Layer pixels for the roi: texture position of roi pixel (x, y) = tex_from_image (x+rx, y+ry).
-  const Affine2d tex_from_image = landmarks::Inverse(image_from_tex);
-  cv::Mat m(2, 3, CV_64F);
-  for (int r = 0; r < 2; ++r) {
-    m.at<double>(r, 0) = tex_from_image(r, 0);
-    m.at<double>(r, 1) = tex_from_image(r, 1);
-    m.at<double>(r, 2) = tex_from_image(r, 2) + tex_from_image(r, 0) * roi.x + tex_from_image(r, 1) * roi.y;
-  }
-  cv::Mat layer;
-  cv::warpAffine(layer_tex, layer, m, roi.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
-                 cv::BORDER_REPLICATE);
+  const cv::Mat layer = layer_of(roi);
   cv::Mat out = frame(roi);
   for (int y = 0; y < roi.height; ++y) {
     const cv::Vec3b* l = layer.ptr<cv::Vec3b>(y);
@@ -353,6 +365,7 @@ namespace {
 // Depth of each point in front of the eye corners' plane, in IOD units, for the yaw of
 // ClipOptions::yaw_deg: a mean-face relief (nose tip ~0.55 IOD forward, the jaw contour receding
 // to ~0.7 IOD behind at ear level), enough to make an out-of-plane turn move the parts unequally.
+constexpr double kLidDepthIod = 0.03;
 double DepthIod(int i) {
   if (i <= 16) {
     const double u = (i - 8) / 8.0;  // -1 (ear level) .. 0 (chin) .. 1
@@ -364,7 +377,7 @@ double DepthIod(int i) {
   if (i == 29) return 0.55;                 // tip
   if (i <= 34) return i == 32 ? 0.45 : (i == 30 || i == 34 ? 0.3 : 0.4);  // nose base
   if (i == 35 || i == 44) return -0.15;     // outer eye corners
-  if (i <= 46) return i == 38 || i == 41 ? 0.0 : 0.03;  // inner corners, lids
+  if (i <= 46) return i == 38 || i == 41 ? 0.0 : kLidDepthIod;  // inner corners, lids
   if (i == 47 || i == 53) return 0.15;      // mouth corners
   return i == 50 || i == 56 ? 0.35 : 0.28;  // lips
 }
@@ -374,6 +387,20 @@ double YawAt(const ClipGenerator::Model& m, double t) {
   const ClipOptions& o = m.options;
   return o.yaw_deg * std::numbers::pi / 180.0 *
          std::sin(2 * std::numbers::pi * t / (0.9 * o.head.period_s) + m.extra_phase[0]);
+}
+
+// YawAt frame k (0 without turns).
+double YawOf(const ClipGenerator::Model& m, int k) {
+  return m.options.yaw_deg > 0 ? YawAt(m, k / m.options.fps) : 0.0;
+}
+
+// A face-frame shape turned out of plane by `yaw` (radians) about the vertical axis through the
+// face-frame origin, seen orthographically: x' = x cos(yaw) + depth sin(yaw) (DepthIod, times
+// the person's IOD in face-frame pixels).
+void Turn(Shape& s, double yaw, double iod) {
+  for (int i = 0; i < kNumPoints; ++i) {
+    s[i].x() = s[i].x() * std::cos(yaw) + DepthIod(i) * iod * std::sin(yaw);
+  }
 }
 
 double Smooth01(double x) {
@@ -412,12 +439,7 @@ Shape ClipGenerator::TruthInFace(int k) const {
       s[low].y() -= 0.1 * c * gap;
     }
   }
-  if (o.yaw_deg > 0) {
-    const double yaw = YawAt(m, t);
-    for (int i = 0; i < kNumPoints; ++i) {
-      s[i].x() = s[i].x() * std::cos(yaw) + DepthIod(i) * iod * std::sin(yaw);
-    }
-  }
+  if (o.yaw_deg > 0) Turn(s, YawOf(m, k), iod);
   return s;
 }
 
@@ -482,6 +504,19 @@ cv::Mat ClipGenerator::RenderFrame(int k, Shape* truth_in_image) const {
                          m.tex.scale;
 
   const bool photo = !m.person.photo_bgr.empty();
+  // The eyeballs move with the head and turn with it, not with the lids (a blink covers them, a
+  // surprise shows more of them): their layer is a plane at the lids' depth (kLidDepthIod) turned
+  // as the points are (Turn), so what shows between the lids (an iris, a photo's own lid margins
+  // and corners) moves as the lids do when the head turns. Without a turn: the head's own motion.
+  Affine2d face_from_turned_face = landmarks::IdentityAffine();
+  if (const double yaw = YawOf(m, k); yaw != 0.0) {
+    face_from_turned_face << std::cos(yaw), 0,
+        kLidDepthIod * m.person.neutral_in_face.InterOcularDistance() * std::sin(yaw), 0, 1, 0;
+  }
+  const LayerFn eyeballs =
+      RigidLayer(m.images.eyeballs, landmarks::Compose(image_from_face,
+                                                       landmarks::Compose(face_from_turned_face,
+                                                                          m.FaceFromTexture())));
   // Eyes: the eyeball layer inside the current lid outline, a shadow under the upper lid, the
   // lash line along it.
   for (Part part : {Part::kEyeLeft, Part::kEyeRight}) {
@@ -501,7 +536,7 @@ cv::Mat ClipGenerator::RenderFrame(int k, Shape* truth_in_image) const {
     upper = internal::CatmullRom(upper, 8, false);
     lower = internal::CatmullRom(lower, 8, false);
     // A photo's own lids and lashes move with the mesh: no drawn shadow under the lid, no lines.
-    CompositeInside(m.images.eyeballs, image_from_tex, internal::CatmullRom(contour, 8, true),
+    CompositeInside(eyeballs, internal::CatmullRom(contour, 8, true),
                     contour, photo ? std::vector<cv::Point2d>{} : upper,
                     photo ? 0.0 : 0.035 * iod_img, frame);
     if (photo) continue;
@@ -524,7 +559,7 @@ cv::Mat ClipGenerator::RenderFrame(int k, Shape* truth_in_image) const {
       ring.push_back(verts_img[landmarks::kMouthCornerRight]);
       for (size_t j = n; j-- > 0;) ring.push_back(verts_img[kNumPoints + n + j]);
       const std::vector<cv::Point2d> poly = ToCvAll(ring);
-      CompositeInside(m.images.cavity, image_from_tex, internal::CatmullRom(poly, 6, true), poly,
+      CompositeInside(RigidLayer(m.images.cavity, image_from_tex), internal::CatmullRom(poly, 6, true), poly,
                       {}, 0, frame);
     }
   }

@@ -550,6 +550,77 @@ TEST(SyntheticPixels, EyesAreWhereTheTruthSays) {
   }
 }
 
+// The pupil's centre in `frame`: the centroid of the darkest pixels well inside the eye outline.
+Eigen::Vector2d PupilCentre(const cv::Mat& frame, const Shape& truth, Part part) {
+  cv::Mat gray;
+  cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
+  std::vector<cv::Point> outline;
+  for (int i : landmarks::PartPoints(part)) outline.emplace_back(cvRound(truth[i].x()), cvRound(truth[i].y()));
+  const cv::Rect box = cv::boundingRect(outline);
+  std::vector<std::pair<cv::Point, int>> inside;
+  int darkest = 255;
+  for (int y = box.y; y < box.br().y; ++y) {
+    for (int x = box.x; x < box.br().x; ++x) {
+      // 3 px inside the outline: the lash line drawn along the upper lid is not the pupil.
+      if (cv::pointPolygonTest(outline, cv::Point2f(static_cast<float>(x), static_cast<float>(y)), true) > 3) {
+        inside.emplace_back(cv::Point(x, y), gray.at<uchar>(y, x));
+        darkest = std::min(darkest, inside.back().second);
+      }
+    }
+  }
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  int n = 0;
+  for (const auto& [p, v] : inside) {
+    if (v < darkest + 25) sum += Eigen::Vector2d(p.x, p.y), ++n;
+  }
+  return n > 0 ? Eigen::Vector2d(sum / n) : Eigen::Vector2d::Constant(std::nan(""));
+}
+
+// With a head turn the eyeballs turn with the head, as the lids around them do (their layer is a
+// plane at the lids' depth, turned); they used to keep their unturned place, 0.01-0.04 IOD away
+// at 20 degrees.
+TEST(SyntheticPixels, PupilsTurnWithTheHead) {
+  ClipOptions o = QuietOptions(Expression::kNeutral);
+  o.frames = 100;
+  o.noise_sigma = 0;
+  o.lighting_drift = 0;
+  ClipOptions turning = o;
+  turning.yaw_deg = 20;
+  for (int id = 0; id < 3; ++id) {
+    const Person person = MakePerson(id, 13);
+    const ClipGenerator still(person, o), turned(person, turning);
+    // The frame turned furthest: the nose tip's largest shift from the eye corners' midpoint.
+    int k = 0;
+    double shift_max = -1;
+    for (int j = 0; j < o.frames; ++j) {
+      const Shape a = turned.TruthInFace(j), b = still.TruthInFace(j);
+      const double shift = std::abs((a[29].x() - 0.5 * (a[35].x() + a[44].x())) -
+                                    (b[29].x() - 0.5 * (b[35].x() + b[44].x())));
+      if (shift > shift_max) shift_max = shift, k = j;
+    }
+    ASSERT_GT(shift_max, 0.15 * person.neutral_in_face.InterOcularDistance());
+    Shape ta, tb;
+    const cv::Mat fa = turned.RenderFrame(k, &ta), fb = still.RenderFrame(k, &tb);
+    const double iod = tb.InterOcularDistance();
+    double lids_moved = 0;  // px
+    for (Part part : {Part::kEyeLeft, Part::kEyeRight}) {
+      Eigen::Vector2d lids = Eigen::Vector2d::Zero();  // the turn's mean motion of the four lid points
+      for (int i : landmarks::PartPoints(part)) {
+        if (NameHas(i, "upper") || NameHas(i, "lower")) lids += 0.25 * (ta[i] - tb[i]);
+      }
+      const Eigen::Vector2d moved = PupilCentre(fa, ta, part) - PupilCentre(fb, tb, part);
+      const std::string what = "person " + std::to_string(id) + " frame " + std::to_string(k);
+      ASSERT_TRUE(moved.allFinite()) << what;
+      // Measured: within 0.15-0.4 px of the lids on the eye whose outer corner moves out, 0.4-1.1
+      // px on the other (its corner, deeper than the lids, moves in over the iris's edge).
+      EXPECT_LT((moved - lids).norm(), 0.012 * iod) << what << ": pupil " << moved.transpose()
+                                                    << " px, lids " << lids.transpose() << " px";
+      lids_moved = std::max(lids_moved, lids.norm());
+    }
+    EXPECT_GT(lids_moved, 0.025 * iod);  // a pupil that stayed put would be this far off
+  }
+}
+
 TEST(SyntheticPixels, MouthCavityOnlyWhenLipsPart) {
   const ClipGenerator g(MakePerson(0, 13), QuietOptions(Expression::kSurprise));
   Shape t0, tk;
