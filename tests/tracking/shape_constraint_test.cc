@@ -201,10 +201,11 @@ std::vector<double> Fused(const samples::ClipGenerator& gen, const TrackVideoOpt
 // expression (its brows go 5-10 % IOD off the truth in a surprise). Given skin points
 // (GivenPoints::kSkin, as the generator's truth is): where a point's first-frame template still
 // matches it, the tracker is right and the fit's offset follows the disagreement
-// (RefitBiasOptions::follow_rate); a fixed offset (0) imports the fit's changing error. Scored
-// on the frames both tracks kept (the surprise clips lose 20-37 of 60 frames either way: the
-// wide-open mouth with blur and a turn fails the match checks, and the face is not re-detected
-// without a detector here).
+// (RefitBiasOptions::follow_rate); a fixed offset (0) imports the fit's changing error
+// (session 12: 1.10-2.01 % following, 1.13-2.52 % fixed). Scored on the frames both tracks kept
+// (until session 12's skin_fit_ncc_margin the surprise clips lost 20-37 of 60 frames with a
+// fixed offset: the wide-open mouth with blur and a turn failed the match checks, and the face is
+// not re-detected without a detector here; now none).
 TEST(ShapeConstraint, FitOffsetFollowsTheFitsErrorWhereTheBlocksMatchTheirFirstFrame) {
   FaceLandmarkDetector detector;
   double sum_fixed = 0, sum_follow = 0;

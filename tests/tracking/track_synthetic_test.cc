@@ -5,7 +5,10 @@
 // except that the first points are said to be skin points (GivenPoints::kSkin): the generator's
 // truth is the material under each point. As features (the default for given points) the
 // same clips are 1.52 % off (worst frame 6.4 %): dlib's error on these faces is imported.
-// Goal (issue): mean NME under 1 % of the IOD, no frame over 5 %.
+// Goal (issue): mean NME under 1 % of the IOD, no frame over 5 %. Measured (session 12, with the
+// fit's points that look less like their first frame than the blocks' left out,
+// TrackVideoOptions::skin_fit_ncc_margin): mean 0.331 %, worst frame 0.96 % (without: 0.478 /
+// 4.2 %); asserted with room: 0.5 % and 2 %.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -67,14 +70,73 @@ TEST(TrackSynthetic, AllExpressionsSeveralPeopleUnderOnePercent) {
                   std::string(samples::ExpressionName(e)).c_str(), 100 * s.mean, 100 * s.worst,
                   static_cast<long long>(s.failed));
       EXPECT_EQ(s.failed, 0) << "person " << person_id << " " << samples::ExpressionName(e);
-      EXPECT_LT(s.worst, 0.05) << "person " << person_id << " " << samples::ExpressionName(e);
+      EXPECT_LT(s.worst, 0.02) << "person " << person_id << " " << samples::ExpressionName(e);
       sum += s.mean;
       worst = std::max(worst, s.worst);
       ++clips;
     }
   }
   std::printf("all: mean NME %.3f%%, worst frame %.3f%%\n", 100 * sum / clips, 100 * worst);
-  EXPECT_LT(sum / clips, 0.01);
+  EXPECT_LT(sum / clips, 0.005);
+}
+
+// Given skin points (GivenPoints::kSkin): a fit whose point looks less like the point's first
+// frame than the blocks' does is left out of the fusion (TrackVideoOptions::skin_fit_ncc_margin).
+// Here the fit is the truth with the brows pulled 0.12 IOD down onto the lids from frame 10 on (as
+// dlib's fit of a generated surprise does): the skin track keeps the brows on the truth, while the
+// same track without the check, and the track of given feature points, take up the fit's error.
+// Both lanes give the same track (the check samples the frame on the caller's thread).
+TEST(TrackSynthetic, SkinPointsLeaveOutAFitThatLooksLessLikeTheFirstFrame) {
+  const samples::ClipGenerator gen(samples::MakePerson(0, 1000, 80.0),
+                                   SmallClip(samples::Expression::kHappiness, 7));
+  const auto brows = [] {
+    std::vector<int> b;
+    for (landmarks::Part part : {landmarks::Part::kBrowLeft, landmarks::Part::kBrowRight}) {
+      for (int i : landmarks::PartPoints(part)) b.push_back(i);
+    }
+    return b;
+  }();
+  int frame = 0;
+  const Refitter wrong_brows = [&](const cv::Mat&, const cv::Rect&) -> std::optional<landmarks::Shape> {
+    landmarks::Shape s = gen.TruthInImage(++frame);  // fits run on every frame: call k is frame k
+    if (frame >= 10) {
+      const double iod = s.InterOcularDistance();
+      for (int i : brows) s[i].y() += 0.12 * iod;
+    }
+    return s;
+  };
+  // Mean brow error over frames 10.. (IOD units).
+  const auto brow_error = [&](const TrackVideoOptions& options) {
+    frame = 0;
+    testing::GeneratorSource source(gen);
+    const landmarks::ShapeSequence track =
+        TrackVideo(source, gen.TruthInImage(0), {}, options, {}, {}, nullptr, wrong_brows);
+    double sum = 0;
+    int n = 0;
+    for (const auto& r : track.frames) {
+      if (r.frame_index < 10 || !r.success) continue;
+      const landmarks::Shape truth = gen.TruthInImage(static_cast<int>(r.frame_index));
+      for (int i : brows) sum += (r.shape[i] - truth[i]).norm() / truth.InterOcularDistance();
+      n += static_cast<int>(brows.size());
+    }
+    EXPECT_GT(n, 40 * static_cast<int>(brows.size()));
+    return n > 0 ? sum / n : 1.0;
+  };
+  TrackVideoOptions skin;
+  skin.given_points = GivenPoints::kSkin;
+  TrackVideoOptions skin_one_thread = skin;
+  skin_one_thread.threads = 1;
+  TrackVideoOptions unchecked = skin;
+  unchecked.skin_fit_ncc_margin = -1;
+  const double e_skin = brow_error(skin), e_one = brow_error(skin_one_thread);
+  const double e_unchecked = brow_error(unchecked), e_features = brow_error(TrackVideoOptions{});
+  std::printf("brows 0.12 IOD off in the fit: skin points %.2f %% of the IOD off (one thread "
+              "%.2f %%), without the check %.2f %%, as features %.2f %%\n",
+              100 * e_skin, 100 * e_one, 100 * e_unchecked, 100 * e_features);
+  EXPECT_LT(e_skin, 0.02);
+  EXPECT_EQ(e_skin, e_one);
+  EXPECT_GT(e_unchecked, 0.05);
+  EXPECT_GT(e_features, 0.08);
 }
 
 // The fit on the second thread (TrackVideoOptions::threads = 2, the default) gives the very track

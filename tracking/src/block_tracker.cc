@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <thread>
 #include <vector>
@@ -623,6 +624,25 @@ TrackStep BlockTracker::Track(
   step.stabilized_from_image = stab_from_image;
   step.success = true;
   return step;
+}
+
+std::array<double, kNumPoints> BlockTracker::FirstTemplateNcc(const cv::Mat& frame,
+                                                              const landmarks::Shape& shape_in_image) {
+  std::array<double, kNumPoints> ncc;
+  ncc.fill(std::numeric_limits<double>::quiet_NaN());
+  if (!started_ || lost_) return ncc;
+  Require(frame.size() == size_, "tracker: frame size changed");
+  const cv::Mat gray = ToGray(frame, false);  // the whole frame: a point may lie anywhere
+  const Affine2d stab_from_image = landmarks::Inverse(image_from_stab_);
+  const int block = options_.match.block;
+  Patch patch;
+  for (int i = 0; i < kNumPoints; ++i) {
+    if (!shape_in_image[i].allFinite()) continue;
+    const Eigen::Vector2d in_stab = landmarks::Apply(stab_from_image, shape_in_image[i]);
+    SamplePatch(gray, PatchToImage(image_from_stab_, in_stab, block), block, &patch);
+    ncc[static_cast<size_t>(i)] = Ncc(points_[static_cast<size_t>(i)].first, patch);
+  }
+  return ncc;
 }
 
 landmarks::Shape BlockTracker::FitTarget(const landmarks::Shape& fit_in_image) {

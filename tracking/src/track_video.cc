@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -122,6 +123,9 @@ void TrackVideoOptions::Check() const {
   Require(given_points_dead_zone_iod >= 0 && given_points_dead_zone_iod < 1.0,
           "given_points_dead_zone_iod must be in [0, 1) IOD, got " +
               std::to_string(given_points_dead_zone_iod));
+  Require(std::isfinite(skin_fit_ncc_margin) && skin_fit_ncc_margin < 2.0,
+          "skin_fit_ncc_margin must be finite and < 2 (negative: off), got " +
+              std::to_string(skin_fit_ncc_margin));
   Require(refit_confidence_drop > 0 && refit_confidence_drop <= 1.0,
           "refit_confidence_drop must be in (0, 1], got " + std::to_string(refit_confidence_drop));
   Require(redetect_every >= 1,
@@ -424,14 +428,27 @@ TrackVideoStats TrackVideoStreaming(capture::FrameSource& source,
         if (target) {
           if (given_skin) {
             // Given skin points: the dead zone only where the point still looks as it did when
-            // it was given (TrackVideoOptions::given_points_dead_zone_iod).
+            // it was given (TrackVideoOptions::given_points_dead_zone_iod), and a fit's point
+            // that looks less like the point's first frame than the blocks' is left out
+            // (TrackVideoOptions::skin_fit_ncc_margin).
             std::array<double, landmarks::kNumPoints> dead_zone{};
             for (size_t k = 0; k < dead_zone.size(); ++k) {
               dead_zone[k] = tracker.last_first_ncc()[k] >= tracker_options.refit_bias.follow_min_ncc
                                  ? options.given_points_dead_zone_iod
                                  : 0.0;
             }
-            fusion.Update(*target, &dead_zone);
+            landmarks::Shape fit = *target;
+            if (options.skin_fit_ncc_margin >= 0) {
+              const auto at_fit = tracker.FirstTemplateNcc(image, fit);
+              const auto at_blocks = tracker.FirstTemplateNcc(image, tracked);
+              for (int i = 0; i < landmarks::kNumPoints; ++i) {
+                const size_t k = static_cast<size_t>(i);
+                if (at_blocks[k] > at_fit[k] + options.skin_fit_ncc_margin) {
+                  fit[i] = Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
+                }
+              }
+            }
+            fusion.Update(fit, &dead_zone);
           } else {
             fusion.Update(*target);
           }

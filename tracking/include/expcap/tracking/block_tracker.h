@@ -199,6 +199,11 @@ class BlockTracker {
   // Per point, the NCC of its first-frame template near the last successful frame's match
   // (TrackVideoOptions::given_points_dead_zone_iod).
   const std::array<double, landmarks::kNumPoints>& last_first_ncc() const { return last_first_ncc_; }
+  // Per point, the NCC of its first-frame template at `shape_in_image`'s point on `frame`, the
+  // frame just tracked (sampled sub-pixel in its stabilised frame, as the matches are); NaN for
+  // a point that is not finite, and all NaN when lost or not started.
+  std::array<double, landmarks::kNumPoints> FirstTemplateNcc(const cv::Mat& frame,
+                                                             const landmarks::Shape& shape_in_image);
 
  private:
   struct PointState {

@@ -80,6 +80,15 @@ struct TrackVideoOptions {
   // TrackSynthetic 0.463 -> 0.580 % mean (their texture moves rigidly with each point, so their
   // blocks are better than real skin's; tracking/README.md).
   double given_points_dead_zone_iod = 0.025;
+  // Given skin points only: a fit's point (in the track's convention) where the point's
+  // first-frame template matches by more than this much less NCC than at the blocks' point is
+  // left out of that frame's fusion: on skin the first frame's look marks the point, so the fit
+  // that looks less like it is the one that is off (dlib's brows on the upper lids of a generated
+  // surprise). Negative: off. Session 10 measured it on every kind of given point and dropped it:
+  // generated 2.33 -> 1.46 %, but the annotated slice from --init auto 1.158 -> 3.008 %, from
+  // given points 1.569 -> 1.904 % (on a real face a feature slides over the skin, and the block
+  // sits on its first template's local maximum by construction). tracking/README.md, session 12.
+  double skin_fit_ncc_margin = 0.02;
   // Contour check on every tracked frame (landmarks/shape_checks.h): crossings shallower than
   // this (IOD units; about how far one point must move to undo it) are not folds. 0.02 IOD is
   // 1 px on a 50 px face: generated faces that small have sub-pixel kinks at the cupid's bow from
