@@ -180,7 +180,7 @@ std::vector<cv::Point> Fixed(const std::vector<cv::Point2d>& pts, cv::Point2d or
 // The image pixels of `roi` of a layer (CV_8UC3).
 using LayerFn = std::function<cv::Mat(const cv::Rect& roi)>;
 
-// `layer_tex` (texture frame) moved rigidly by image_from_tex.
+// `layer_tex` (texture frame) moved rigidly by image_from_tex; it must outlive the function.
 LayerFn RigidLayer(const cv::Mat& layer_tex, const Affine2d& image_from_tex) {
   return [&layer_tex, image_from_tex](const cv::Rect& roi) {
     // Texture position of roi pixel (x, y) = tex_from_image (x + rx, y + ry).
@@ -559,8 +559,8 @@ cv::Mat ClipGenerator::RenderFrame(int k, Shape* truth_in_image) const {
       ring.push_back(verts_img[landmarks::kMouthCornerRight]);
       for (size_t j = n; j-- > 0;) ring.push_back(verts_img[kNumPoints + n + j]);
       const std::vector<cv::Point2d> poly = ToCvAll(ring);
-      CompositeInside(RigidLayer(m.images.cavity, image_from_tex), internal::CatmullRom(poly, 6, true), poly,
-                      {}, 0, frame);
+      CompositeInside(RigidLayer(m.images.cavity, image_from_tex),
+                      internal::CatmullRom(poly, 6, true), poly, {}, 0, frame);
     }
   }
 

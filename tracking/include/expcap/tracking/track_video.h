@@ -35,10 +35,12 @@ enum class GivenPoints {
   // Material points of the skin: markers drawn on the face, or a generated clip's truth (the
   // texture under each point moves with it: samples/, `expcap synth`). Where a point's block still
   // matches its first-frame template, the fit's disagreement is taken for the fit's error: its
-  // offset follows it (RefitBiasOptions::follow_rate) and the fusion ignores the first
-  // given_points_dead_zone_iod of it. Generated clips from their true first frame (session 11,
-  // bench/compare.sh): photographed faces with blinks and talking 1.05 % (features: 1.45 %), with
-  // 20-degree turns too 1.93 % (3.13 %), drawn faces 2.33 % (3.94 %).
+  // offset follows it (RefitBiasOptions::follow_rate), the fusion ignores the first
+  // given_points_dead_zone_iod of it, and a fit's point that looks less like the first frame than
+  // the blocks' is left out (skin_fit_ncc_margin). Generated clips from their true first frame
+  // (session 12, bench/compare.sh): photographed faces with blinks and talking 0.98 % (as
+  // features: 1.46 %), with 20-degree turns too 1.44 % (3.12 %), drawn faces with turns 1.44 %
+  // (3.82 %).
   kSkin,
 };
 
