@@ -7,8 +7,9 @@
 #  - the real clips (../shared/data/videos): against dlib on every frame (bench/vs_reference.py:
 #    mean, p95, max, > 10 %, jitter of the stable points on still stretches);
 #  - generated clips with head turns, blinks, talking and motion blur, against their exact truth
-#    (expcap compare), from the true first frame (told it is skin, --given-points skin, as it is;
-#    and as features, the default for given points) and from --init auto;
+#    (bench/score_generated.py: expcap compare, and the issue's counts), from the true first
+#    frame (told it is skin, --given-points skin, as it is; and as features, the default for
+#    given points) and from --init auto;
 #  - the same from photographs (synth --photo: the real clips' first frames), with and without
 #    the head turns;
 #  - per clip, the frames with a part contour crossing itself or another part (expcap: found,
@@ -119,12 +120,8 @@ if [[ "$parts" == *" generated "* ]]; then
     "$expcap" -q track "$v" --init "$truth" -o "$out/$n.givenf.json"
     "$expcap" -q track "$v" --init auto -o "$out/$n.auto.json"
     "$expcap" -q track "$v" --tracker dlib --dlib-detect-every 1 -o "$out/$n.dlib1.json"
-    for m in given givenf auto dlib1; do
-      printf "%s %-6s " "$n" "$m"
-      "$expcap" -q compare "$out/$n.$m.json" "$out/gen/$n.truth.json" --json |
-        python3 -c 'import json,sys; j=json.load(sys.stdin); print("mean %.2f %% p95 %.2f %% max %.2f %%, failed %d" % (100*j["mean"], 100*j["p95"], 100*j["worst"], j["track_failures"]))'
-    done
   done
+  python3 "$here/bench/score_generated.py" "$expcap" "$out/gen" "$out/"
 fi
 if [[ "$parts" == *" photos "* ]]; then
   # The generated clips' faces are drawn, and dlib reads them 3.8-5.5 % IOD off (real faces: ~1.3 %).
@@ -142,7 +139,6 @@ if [[ "$parts" == *" photos "* ]]; then
     "$expcap" -q synth -o "$out/photo_$name" "${photos[@]}" --expressions happiness,surprise \
       --width 640 --height 480 --frames 150 --iod 100 --motion-blur 0.5 ${set#* } >/dev/null
     echo "   set: $name (${set#* })"
-    declare -A sum=() count=()
     for v in "$out/photo_$name"/*.mp4; do
       n=$(basename "$v" .mp4)
       truth="$out/photo_$name/$n.truth.csv"
@@ -150,20 +146,8 @@ if [[ "$parts" == *" photos "* ]]; then
       "$expcap" -q track "$v" --init "$truth" -o "$out/ph_$name.$n.givenf.json"
       "$expcap" -q track "$v" --init auto -o "$out/ph_$name.$n.auto.json"
       "$expcap" -q track "$v" --tracker dlib --dlib-detect-every 1 -o "$out/ph_$name.$n.dlib1.json"
-      line="$n"
-      for m in given givenf auto dlib1; do
-        e=$("$expcap" -q compare "$out/ph_$name.$n.$m.json" "$out/photo_$name/$n.truth.json" --json |
-          python3 -c 'import json,sys; print("%.2f" % (100 * json.load(sys.stdin)["mean"]))')
-        line="$line $m $e %"
-        sum[$m]=$(awk -v a="${sum[$m]:-0}" -v b="$e" 'BEGIN {print a + b}')
-        count[$m]=$(( ${count[$m]:-0} + 1 ))
-      done
-      echo "$line"
     done
-    for m in given givenf auto dlib1; do
-      awk -v m="$m" -v s="${sum[$m]}" -v c="${count[$m]}" 'BEGIN {printf "   %s: mean over %d clips %.2f %%\n", m, c, s / c}'
-    done
-    unset sum count
+    python3 "$here/bench/score_generated.py" "$expcap" "$out/photo_$name" "$out/ph_$name."
   done
 fi
 echo "outputs in $out"
