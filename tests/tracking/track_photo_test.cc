@@ -4,14 +4,15 @@
 // lighting drift. The skin is real and the truth exact (the photographed skin under each point
 // moves with the point), which the drawn faces cannot give: dlib reads those 3.8-5.5 % IOD off.
 // Measured on the 16 clips of bench/compare.sh's `photos` part (640x480, 150 frames): from the true
-// first frame 1.05 % mean, `--init auto` 1.66 %, dlib per frame 1.82 % (bench/README.md, session 11);
-// with 20-degree turns as well 1.96 / 3.10 / 3.27 %, which this test leaves to the bench.
+// first frame 0.98 % mean, `--init auto` 1.61 %, dlib per frame 1.79 % (bench/README.md, session 12);
+// with 20-degree turns as well 1.44 / 3.04 / 3.21 % (the second test here: 1.31 / 2.88 %).
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "expcap/capture/video_reader.h"
 #include "expcap/landmarks/compare.h"
@@ -52,19 +53,31 @@ testing::TruthScore TrackAndScore(const samples::ClipGenerator& gen,
   return testing::ScoreAgainstTruth(track, gen);
 }
 
-TEST(TrackPhoto, RealSkinWithBlinksAndTalkingFollowsTheKnownMotion) {
-  EXPCAP_REQUIRE_SHARED_DATA("videos/lp_d9.mp4");
-  FaceLandmarkDetector detector;
-  double given_sum = 0, auto_sum = 0, first_sum = 0;
-  int clips = 0;
+struct PhotoClipScore {
+  std::string name;
+  testing::TruthScore given, from_auto;
+  double first_nme = 0;  // dlib's own error on the first frame: where --init auto starts
+};
+
+// The first frames of three real clips as photos, happiness and surprise each, with blinks,
+// talking, head motion, motion blur, noise and lighting drift, and out-of-plane turns of up to
+// `yaw_deg`; each clip tracked from its true first frame (skin points) and from --init auto.
+std::vector<PhotoClipScore> TrackPhotoClips(double yaw_deg, FaceLandmarkDetector& detector) {
+  std::vector<PhotoClipScore> out;
   int id = 0;
   for (const char* name : {"cap13_edit2", "lp_d3", "lp_d9"}) {
     const auto video = expcap::testing::SharedDataDir() / "videos" / (std::string(name) + ".mp4");
-    ASSERT_TRUE(std::filesystem::exists(video)) << video;
+    EXPECT_TRUE(std::filesystem::exists(video)) << video;
     capture::Frame frame;
-    ASSERT_TRUE(capture::VideoReader::Open(video)->Read(&frame));
+    if (!capture::VideoReader::Open(video)->Read(&frame)) {
+      ADD_FAILURE() << name << ": no first frame";
+      continue;
+    }
     const auto found = detector.DetectLargest(frame.bgr);
-    ASSERT_TRUE(found.has_value()) << name;
+    if (!found) {
+      ADD_FAILURE() << name << ": no face";
+      continue;
+    }
     const samples::Person person =
         samples::MakePhotoPerson(id++, 11, frame.bgr, found->shape_in_image, 100.0, name);
     for (samples::Expression e : {samples::Expression::kHappiness, samples::Expression::kSurprise}) {
@@ -80,39 +93,80 @@ TEST(TrackPhoto, RealSkinWithBlinksAndTalkingFollowsTheKnownMotion) {
       o.blink_every_s = 2;
       o.talk = 0.15;
       o.motion_blur = 0.5;
-      o.seed = 100 + static_cast<uint64_t>(clips);
+      o.yaw_deg = yaw_deg;
+      o.seed = 100 + static_cast<uint64_t>(out.size());
       const samples::ClipGenerator gen(person, o);
-      const testing::TruthScore given = TrackAndScore(gen, gen.TruthInImage(0), detector);
-      const testing::TruthScore from_auto = TrackAndScore(gen, std::nullopt, detector);
-      // dlib's own error on the first frame: where --init auto starts.
+      PhotoClipScore r;
+      r.name = std::string(name) + " " + std::string(samples::ExpressionName(e));
+      r.given = TrackAndScore(gen, gen.TruthInImage(0), detector);
+      r.from_auto = TrackAndScore(gen, std::nullopt, detector);
       const auto first = detector.DetectLargest(gen.RenderFrame(0));
-      ASSERT_TRUE(first.has_value()) << name;
-      const double first_nme = landmarks::NormalizedMeanError(first->shape_in_image, gen.TruthInImage(0));
-      std::printf("%-12s %-9s given %.2f %% (worst %.2f)  auto %.2f %% (worst %.2f)  dlib's first frame %.2f %%\n",
-                  name, std::string(samples::ExpressionName(e)).c_str(), 100 * given.mean,
-                  100 * given.worst, 100 * from_auto.mean, 100 * from_auto.worst, 100 * first_nme);
-      EXPECT_EQ(given.failed, 0) << name;
-      EXPECT_EQ(from_auto.failed, 0) << name;
-      // Measured (2026-12-24): given 0.53-1.01 % a clip, worst frame 2.78 %; auto 0.82-1.93 %,
-      // worst frame 5.02 % (lp_d3's surprise, its brows). The given track stays nearer the truth
-      // than the auto one: it keeps the first frame's convention, the auto one dlib's.
-      EXPECT_LT(given.mean, 0.013) << name << " " << samples::ExpressionName(e);
-      EXPECT_LT(given.worst, 0.04) << name << " " << samples::ExpressionName(e);
-      EXPECT_LT(from_auto.mean, 0.025) << name << " " << samples::ExpressionName(e);
-      EXPECT_LT(from_auto.worst, 0.07) << name << " " << samples::ExpressionName(e);
-      EXPECT_LT(given.mean, from_auto.mean) << name << " " << samples::ExpressionName(e);
-      given_sum += given.mean;
-      auto_sum += from_auto.mean;
-      first_sum += first_nme;
-      ++clips;
+      EXPECT_TRUE(first.has_value()) << r.name;
+      if (first) r.first_nme = landmarks::NormalizedMeanError(first->shape_in_image, gen.TruthInImage(0));
+      std::printf("%-22s given %.2f %% (worst %.2f)  auto %.2f %% (worst %.2f)  dlib's first frame %.2f %%\n",
+                  r.name.c_str(), 100 * r.given.mean, 100 * r.given.worst, 100 * r.from_auto.mean,
+                  100 * r.from_auto.worst, 100 * r.first_nme);
+      EXPECT_EQ(r.given.failed, 0) << r.name;
+      EXPECT_EQ(r.from_auto.failed, 0) << r.name;
+      out.push_back(r);
     }
   }
-  std::printf("mean of %d clips: given %.2f %%, auto %.2f %%, dlib's first frames %.2f %%\n", clips,
-              100 * given_sum / clips, 100 * auto_sum / clips, 100 * first_sum / clips);
+  return out;
+}
+
+struct Means {
+  double given = 0, from_auto = 0;
+};
+Means MeansOf(const std::vector<PhotoClipScore>& clips) {
+  Means m;
+  for (const auto& c : clips) {
+    m.given += c.given.mean / static_cast<double>(clips.size());
+    m.from_auto += c.from_auto.mean / static_cast<double>(clips.size());
+  }
+  std::printf("mean of %zu clips: given %.2f %%, auto %.2f %%\n", clips.size(), 100 * m.given,
+              100 * m.from_auto);
+  return m;
+}
+
+TEST(TrackPhoto, RealSkinWithBlinksAndTalkingFollowsTheKnownMotion) {
+  EXPCAP_REQUIRE_SHARED_DATA("videos/lp_d9.mp4");
+  FaceLandmarkDetector detector;
+  const std::vector<PhotoClipScore> clips = TrackPhotoClips(0.0, detector);
+  ASSERT_EQ(clips.size(), 6u);
+  for (const auto& c : clips) {
+    // Measured (session 12): given 0.51-0.97 % a clip; auto 0.82-1.93 %, worst frame 5.02 %
+    // (lp_d3's surprise, its brows). The given track stays nearer the truth than the auto one:
+    // it keeps to the skin, the auto one to dlib's features.
+    EXPECT_LT(c.given.mean, 0.013) << c.name;
+    EXPECT_LT(c.given.worst, 0.04) << c.name;
+    EXPECT_LT(c.from_auto.mean, 0.025) << c.name;
+    EXPECT_LT(c.from_auto.worst, 0.07) << c.name;
+    EXPECT_LT(c.given.mean, c.from_auto.mean) << c.name;
+  }
   // The goal for generated clips, met on these real-skin clips without head turns:
-  // from the true first frame under 1 % (0.78 %).
-  EXPECT_LT(given_sum / clips, 0.01);
-  EXPECT_LT(auto_sum / clips, 0.018);  // 1.37 %
+  // from the true first frame under 1 % (0.77 %).
+  const Means m = MeansOf(clips);
+  EXPECT_LT(m.given, 0.01);
+  EXPECT_LT(m.from_auto, 0.018);  // 1.37 %
+}
+
+// The same clips with 20-degree head turns (the eyeballs turning with the head, the skin check
+// keeping dlib's misplaced points out): the issue's < 1 % is not met here (bench/README.md,
+// session 12: the corners, deeper than the lids around them, shift against their blocks), but the
+// given track stays well below the auto one on every clip, and no frame is lost. Measured: given
+// 1.04-1.63 % a clip (mean 1.31 %, worst frame 3.82 %), auto 2.03-3.71 % (2.88 %).
+TEST(TrackPhoto, RealSkinTurningStaysNearerTheTruthThanDlibsFeatures) {
+  EXPCAP_REQUIRE_SHARED_DATA("videos/lp_d9.mp4");
+  FaceLandmarkDetector detector;
+  const std::vector<PhotoClipScore> clips = TrackPhotoClips(20.0, detector);
+  ASSERT_EQ(clips.size(), 6u);
+  for (const auto& c : clips) {
+    EXPECT_LT(c.given.mean, 0.02) << c.name;
+    EXPECT_LT(c.given.worst, 0.05) << c.name;
+    EXPECT_LT(c.given.mean, c.from_auto.mean) << c.name;
+  }
+  const Means m = MeansOf(clips);
+  EXPECT_LT(m.given, 0.016);
 }
 
 }  // namespace
