@@ -109,19 +109,27 @@ if [[ "$parts" == *" videos "* && -d "$data/videos" ]]; then
   done
 fi
 
+# track_generated DIR PREFIX: every clip of DIR (expcap synth's output) tracked from its true
+# first frame as skin points (given) and as features (givenf), from --init auto, and by dlib per
+# frame, to PREFIX<clip>.<mode>.json; then scored against the truth (bench/score_generated.py).
+track_generated() {
+  local dir=$1 prefix=$2 v n truth
+  for v in "$dir"/*.mp4; do
+    n=$(basename "$v" .mp4)
+    truth="$dir/$n.truth.csv"
+    "$expcap" -q track "$v" --init "$truth" --given-points skin -o "$prefix$n.given.json"
+    "$expcap" -q track "$v" --init "$truth" -o "$prefix$n.givenf.json"
+    "$expcap" -q track "$v" --init auto -o "$prefix$n.auto.json"
+    "$expcap" -q track "$v" --tracker dlib --dlib-detect-every 1 -o "$prefix$n.dlib1.json"
+  done
+  python3 "$here/bench/score_generated.py" "$expcap" "$dir" "$prefix"
+}
+
 if [[ "$parts" == *" generated "* ]]; then
   echo "-- generated clips (head turns 20 deg out of plane, in-plane motion, blinks, talking, motion blur), vs truth"
   "$expcap" -q synth -o "$out/gen" --people 3 --expressions happiness,surprise --width 640 --height 480 \
     --frames 150 --iod 100 --yaw 20 --blink-every 2 --talk 0.15 --motion-blur 0.5 >/dev/null
-  for v in "$out"/gen/*.mp4; do
-    n=$(basename "$v" .mp4)
-    truth="$out/gen/$n.truth.csv"
-    "$expcap" -q track "$v" --init "$truth" --given-points skin -o "$out/$n.given.json"
-    "$expcap" -q track "$v" --init "$truth" -o "$out/$n.givenf.json"
-    "$expcap" -q track "$v" --init auto -o "$out/$n.auto.json"
-    "$expcap" -q track "$v" --tracker dlib --dlib-detect-every 1 -o "$out/$n.dlib1.json"
-  done
-  python3 "$here/bench/score_generated.py" "$expcap" "$out/gen" "$out/"
+  track_generated "$out/gen" "$out/"
 fi
 if [[ "$parts" == *" photos "* ]]; then
   # The generated clips' faces are drawn, and dlib reads them 3.8-5.5 % IOD off (real faces: ~1.3 %).
@@ -139,15 +147,7 @@ if [[ "$parts" == *" photos "* ]]; then
     "$expcap" -q synth -o "$out/photo_$name" "${photos[@]}" --expressions happiness,surprise \
       --width 640 --height 480 --frames 150 --iod 100 --motion-blur 0.5 ${set#* } >/dev/null
     echo "   set: $name (${set#* })"
-    for v in "$out/photo_$name"/*.mp4; do
-      n=$(basename "$v" .mp4)
-      truth="$out/photo_$name/$n.truth.csv"
-      "$expcap" -q track "$v" --init "$truth" --given-points skin -o "$out/ph_$name.$n.given.json"
-      "$expcap" -q track "$v" --init "$truth" -o "$out/ph_$name.$n.givenf.json"
-      "$expcap" -q track "$v" --init auto -o "$out/ph_$name.$n.auto.json"
-      "$expcap" -q track "$v" --tracker dlib --dlib-detect-every 1 -o "$out/ph_$name.$n.dlib1.json"
-    done
-    python3 "$here/bench/score_generated.py" "$expcap" "$out/photo_$name" "$out/ph_$name."
+    track_generated "$out/photo_$name" "$out/ph_$name."
   done
 fi
 echo "outputs in $out"
