@@ -394,6 +394,49 @@ double YawOf(const ClipGenerator::Model& m, int k) {
   return m.options.yaw_deg > 0 ? YawAt(m, k / m.options.fps) : 0.0;
 }
 
+// Depth (IOD units, as DepthIod) of the visible eyeball surface of `part` at face-frame x
+// (neutral face): the lids' depth over the middle of the eye, falling to each corner's depth at
+// the corner as (|u|^4, u = -1 .. 1 between the corners) and that depth beyond it: flat where the
+// iris shows, curved back where the eyeball meets the canthus.
+double EyeballDepthIod(const ClipGenerator::Model& m, Part part, double x_face) {
+  const Shape& n = m.person.neutral_in_face;
+  const bool left = part == Part::kEyeLeft;
+  const int outer = left ? landmarks::kOuterEyeCornerLeft : landmarks::kOuterEyeCornerRight;
+  const int inner = left ? landmarks::kInnerEyeCornerLeft : landmarks::kInnerEyeCornerRight;
+  const double xo = n[outer].x(), xi = n[inner].x();
+  const double u = std::clamp((x_face - 0.5 * (xo + xi)) / (0.5 * (xi - xo)), -1.0, 1.0);
+  const double corner = u < 0 ? DepthIod(outer) : DepthIod(inner);
+  const double u2 = u * u;
+  return kLidDepthIod + (corner - kLidDepthIod) * u2 * u2;
+}
+
+// The eyeball layer of `part` turned by `yaw` (radians) as Turn turns points, each column at its
+// EyeballDepthIod: texture position of an image pixel from the turned face-frame x solved for
+// the neutral x (x_turned = x cos + depth(x) iod sin; fixed-point, the depth varies slowly).
+LayerFn TurnedEyeballLayer(const ClipGenerator::Model& m, Part part, const Affine2d& image_from_face,
+                           double yaw) {
+  const Affine2d face_from_image = landmarks::Inverse(image_from_face);
+  const Affine2d tex_from_face = landmarks::Inverse(m.FaceFromTexture());
+  const double iod = m.person.neutral_in_face.InterOcularDistance();
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  return [&m, part, face_from_image, tex_from_face, iod, c, s](const cv::Rect& roi) {
+    cv::Mat1f map_x(roi.size()), map_y(roi.size());
+    for (int y = 0; y < roi.height; ++y) {
+      for (int x = 0; x < roi.width; ++x) {
+        const Eigen::Vector2d turned = Transform(face_from_image, Eigen::Vector2d(x + roi.x, y + roi.y));
+        double xn = (turned.x() - kLidDepthIod * iod * s) / c;
+        for (int it = 0; it < 4; ++it) xn = (turned.x() - EyeballDepthIod(m, part, xn) * iod * s) / c;
+        const Eigen::Vector2d tex = Transform(tex_from_face, Eigen::Vector2d(xn, turned.y()));
+        map_x(y, x) = static_cast<float>(tex.x());
+        map_y(y, x) = static_cast<float>(tex.y());
+      }
+    }
+    cv::Mat layer;
+    cv::remap(m.images.eyeballs, layer, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    return layer;
+  };
+}
+
 // A face-frame shape turned out of plane by `yaw` (radians) about the vertical axis through the
 // face-frame origin, seen orthographically: x' = x cos(yaw) + depth sin(yaw) (DepthIod, times
 // the person's IOD in face-frame pixels).
@@ -505,18 +548,16 @@ cv::Mat ClipGenerator::RenderFrame(int k, Shape* truth_in_image) const {
 
   const bool photo = !m.person.photo_bgr.empty();
   // The eyeballs move with the head and turn with it, not with the lids (a blink covers them, a
-  // surprise shows more of them): their layer is a plane at the lids' depth (kLidDepthIod) turned
-  // as the points are (Turn), so what shows between the lids (an iris, a photo's own lid margins
-  // and corners) moves as the lids do when the head turns. Without a turn: the head's own motion.
-  Affine2d face_from_turned_face = landmarks::IdentityAffine();
-  if (const double yaw = YawOf(m, k); yaw != 0.0) {
-    face_from_turned_face << std::cos(yaw), 0,
-        kLidDepthIod * m.person.neutral_in_face.InterOcularDistance() * std::sin(yaw), 0, 1, 0;
-  }
-  const LayerFn eyeballs =
-      RigidLayer(m.images.eyeballs, landmarks::Compose(image_from_face,
-                                                       landmarks::Compose(face_from_turned_face,
-                                                                          m.FaceFromTexture())));
+  // surprise shows more of them). Turned, their visible surface has depths of its own
+  // (EyeballDepthIod): the lids' at the middle, so an iris moves as the lids do, and each
+  // corner's at its corner, so a photo's own corner (skin: canthus, caruncle, lid margins)
+  // moves with the corner point, as a real eye's opening ends at its canthus. Without a turn:
+  // the head's own motion, rigidly.
+  const double yaw = YawOf(m, k);
+  const auto eyeballs_of = [&](Part part) -> LayerFn {
+    if (yaw == 0.0) return RigidLayer(m.images.eyeballs, image_from_tex);
+    return TurnedEyeballLayer(m, part, image_from_face, yaw);
+  };
   // Eyes: the eyeball layer inside the current lid outline, a shadow under the upper lid, the
   // lash line along it.
   for (Part part : {Part::kEyeLeft, Part::kEyeRight}) {
@@ -536,7 +577,7 @@ cv::Mat ClipGenerator::RenderFrame(int k, Shape* truth_in_image) const {
     upper = internal::CatmullRom(upper, 8, false);
     lower = internal::CatmullRom(lower, 8, false);
     // A photo's own lids and lashes move with the mesh: no drawn shadow under the lid, no lines.
-    CompositeInside(eyeballs, internal::CatmullRom(contour, 8, true),
+    CompositeInside(eyeballs_of(part), internal::CatmullRom(contour, 8, true),
                     contour, photo ? std::vector<cv::Point2d>{} : upper,
                     photo ? 0.0 : 0.035 * iod_img, frame);
     if (photo) continue;
