@@ -152,9 +152,10 @@ TEST(TrackPhoto, RealSkinWithBlinksAndTalkingFollowsTheKnownMotion) {
 
 // The same clips with 20-degree head turns (the eyeballs turning with the head, the skin check
 // keeping dlib's misplaced points out): the issue's < 1 % is not met here (bench/README.md,
-// session 12: the corners, deeper than the lids around them, shift against their blocks), but the
-// given track stays well below the auto one on every clip, and no frame is lost. Measured: given
-// 1.04-1.63 % a clip (mean 1.31 %, worst frame 3.82 %), auto 2.03-3.71 % (2.88 %).
+// sessions 12-13: the eye corners and the nose tip, whose depth differs most from their
+// neighbours', are read off by the blocks and by dlib alike), but the given track stays well below
+// the auto one on every clip, and no frame is lost. Measured (session 13's eyeballs): given
+// 1.06-1.68 % a clip (mean 1.31 %, worst frame 4.03 %), auto 2.02-3.75 % (2.88 %).
 TEST(TrackPhoto, RealSkinTurningStaysNearerTheTruthThanDlibsFeatures) {
   EXPCAP_REQUIRE_SHARED_DATA("videos/lp_d9.mp4");
   FaceLandmarkDetector detector;
