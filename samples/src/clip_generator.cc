@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <numbers>
+#include <vector>
 
 #include <Eigen/LU>
 
@@ -411,22 +413,66 @@ double EyeballDepthIod(const ClipGenerator::Model& m, Part part, double x_face) 
 }
 
 // The eyeball layer of `part` turned by `yaw` (radians) as Turn turns points, each column at its
-// EyeballDepthIod: texture position of an image pixel from the turned face-frame x solved for
-// the neutral x (x_turned = x cos + depth(x) iod sin; fixed-point, the depth varies slowly).
+// EyeballDepthIod: neutral face-frame x -> turned x = x cos + depth(x) iod sin. Near a corner the
+// surface is steep enough to fold under a large turn (the far side of the eyeball turns away), so
+// the map is inverted by a 1D depth buffer over the eye's columns: the front-most (largest depth)
+// neutral column wins. Beyond the corners the depth is the corner's and the map linear.
 LayerFn TurnedEyeballLayer(const ClipGenerator::Model& m, Part part, const Affine2d& image_from_face,
                            double yaw) {
   const Affine2d face_from_image = landmarks::Inverse(image_from_face);
   const Affine2d tex_from_face = landmarks::Inverse(m.FaceFromTexture());
-  const double iod = m.person.neutral_in_face.InterOcularDistance();
+  const Shape& n = m.person.neutral_in_face;
+  const double iod = n.InterOcularDistance();
   const double c = std::cos(yaw), s = std::sin(yaw);
-  return [&m, part, face_from_image, tex_from_face, iod, c, s](const cv::Rect& roi) {
+  const bool left = part == Part::kEyeLeft;
+  const double xo = n[left ? landmarks::kOuterEyeCornerLeft : landmarks::kOuterEyeCornerRight].x();
+  const double xi = n[left ? landmarks::kInnerEyeCornerLeft : landmarks::kInnerEyeCornerRight].x();
+  const double lo = std::min(xo, xi), hi = std::max(xo, xi);
+  // Depth buffer over the turned columns around the corners' turned positions, a 500th of the
+  // eye's width a cell (face-frame units).
+  const double h = std::max(hi - lo, 1e-6) / 500.0;
+  const auto turned = [&](double x) { return x * c + EyeballDepthIod(m, part, x) * iod * s; };
+  const double t_lo = turned(lo), t_hi = turned(hi);
+  const double t0 = std::min(t_lo, t_hi) - 1.0, t1 = std::max(t_lo, t_hi) + 1.0;
+  const int cells = static_cast<int>(std::ceil((t1 - t0) / h)) + 1;
+  std::vector<double> neutral_at(static_cast<size_t>(cells), std::numeric_limits<double>::quiet_NaN());
+  std::vector<double> depth_at(static_cast<size_t>(cells), -std::numeric_limits<double>::infinity());
+  const int steps = static_cast<int>(std::ceil((hi - lo) / h));
+  for (int j = 0; j < steps; ++j) {
+    const double xa = lo + (hi - lo) * j / steps, xb = lo + (hi - lo) * (j + 1) / steps;
+    const double ta = turned(xa), tb = turned(xb);
+    const double za = EyeballDepthIod(m, part, xa), zb = EyeballDepthIod(m, part, xb);
+    const int k0 = static_cast<int>(std::ceil((std::min(ta, tb) - t0) / h));
+    const int k1 = static_cast<int>(std::floor((std::max(ta, tb) - t0) / h));
+    for (int k = std::max(k0, 0); k <= std::min(k1, cells - 1); ++k) {
+      const double w = tb == ta ? 0.0 : (t0 + k * h - ta) / (tb - ta);
+      const double z = za + w * (zb - za);
+      if (z > depth_at[static_cast<size_t>(k)]) {
+        depth_at[static_cast<size_t>(k)] = z;
+        neutral_at[static_cast<size_t>(k)] = xa + w * (xb - xa);
+      }
+    }
+  }
+  const double z_lo = EyeballDepthIod(m, part, lo), z_hi = EyeballDepthIod(m, part, hi);
+  const auto neutral_of = [=](double t) {
+    const double u = (t - t0) / h;
+    const int k = static_cast<int>(std::floor(u));
+    if (k >= 0 && k + 1 < cells) {
+      const double a = neutral_at[static_cast<size_t>(k)], b = neutral_at[static_cast<size_t>(k + 1)];
+      if (std::isfinite(a) && std::isfinite(b)) return a + (u - k) * (b - a);
+      if (std::isfinite(a)) return a;
+      if (std::isfinite(b)) return b;
+    }
+    // Outside the eye's columns: the depth of the nearer corner, a linear map.
+    const bool low_side = std::abs(t - t_lo) < std::abs(t - t_hi);
+    return (t - (low_side ? z_lo : z_hi) * iod * s) / c;
+  };
+  return [&m, face_from_image, tex_from_face, neutral_of](const cv::Rect& roi) {
     cv::Mat1f map_x(roi.size()), map_y(roi.size());
     for (int y = 0; y < roi.height; ++y) {
       for (int x = 0; x < roi.width; ++x) {
-        const Eigen::Vector2d turned = Transform(face_from_image, Eigen::Vector2d(x + roi.x, y + roi.y));
-        double xn = (turned.x() - kLidDepthIod * iod * s) / c;
-        for (int it = 0; it < 4; ++it) xn = (turned.x() - EyeballDepthIod(m, part, xn) * iod * s) / c;
-        const Eigen::Vector2d tex = Transform(tex_from_face, Eigen::Vector2d(xn, turned.y()));
+        const Eigen::Vector2d t = Transform(face_from_image, Eigen::Vector2d(x + roi.x, y + roi.y));
+        const Eigen::Vector2d tex = Transform(tex_from_face, Eigen::Vector2d(neutral_of(t.x()), t.y()));
         map_x(y, x) = static_cast<float>(tex.x());
         map_y(y, x) = static_cast<float>(tex.y());
       }

@@ -273,7 +273,13 @@ landmarks::ShapeSequence AutoTrack(const samples::ClipGenerator& gen, const Trac
 // mean 3.73 %); with the box of the mean shape on the eyes and nose: 0 frames (worst 9.7 %, mean
 // 2.46 %; person 2 3.18 %), and the box held too (fit_box_hold_iod): worst 9.45 %, mean 2.40 %
 // (person 2 3.14 %).
-TEST(ShapeConstraint, AutoTrackOfASurprisedTalkingTurningFaceStaysWithDlibPerFrame) {
+// The frames are also scored against the generator's truth, the better reference: since session 13's
+// eyeballs (samples/README.md) person 2's frame 82 is 10.00 % from dlib per frame, with the track
+// 6.60 % and dlib 9.44 % from the truth. The track's worst frame against the truth is 7.92 % /
+// 8.29 % (persons 0 / 2), dlib per frame's 12.3 / 11.1 %. So the folded chin (a frame more than
+// 10 % off) is asserted against the truth, and the mean against dlib per frame (an auto track is
+// dlib's features): 2.38 / 3.19 %.
+TEST(ShapeConstraint, AutoTrackOfASurprisedTalkingTurningFaceStaysNearTheTruthAndDlib) {
   FaceLandmarkDetector detector;
   for (int person_id : {0, 2}) {
     samples::ClipOptions o;
@@ -294,25 +300,35 @@ TEST(ShapeConstraint, AutoTrackOfASurprisedTalkingTurningFaceStaysWithDlibPerFra
     const samples::ClipGenerator gen(samples::MakePerson(person_id, 1), o);
     const landmarks::ShapeSequence track = AutoTrack(gen, TrackVideoOptions{}, detector);
     ASSERT_EQ(static_cast<int>(track.frames.size()), gen.num_frames());
-    int compared = 0, over = 0;
-    double sum = 0, worst = 0;
+    int compared = 0, tracked = 0, over_truth = 0;
+    double sum = 0, worst = 0, worst_truth = 0, worst_dlib_truth = 0;
     std::optional<cv::Rect> last_box;  // dlib per frame; DetectNear finds the whole pyramid's face
     for (const auto& r : track.frames) {
-      const cv::Mat bgr = gen.RenderFrame(static_cast<int>(r.frame_index));
+      const int k = static_cast<int>(r.frame_index);
+      const cv::Mat bgr = gen.RenderFrame(k);
       const auto d = last_box ? detector.DetectNear(bgr, *last_box) : detector.DetectLargest(bgr);
       if (d) last_box = d->box;
-      if (!d || !r.success) continue;
+      if (!r.success) continue;
+      const landmarks::Shape truth = gen.TruthInImage(k);
+      const double et = landmarks::NormalizedMeanError(r.shape, truth);
+      ++tracked;
+      worst_truth = std::max(worst_truth, et);
+      over_truth += et > 0.10;
+      if (!d) continue;
       const double e = landmarks::NormalizedMeanError(r.shape, d->shape_in_image);
       ++compared;
       sum += e;
       worst = std::max(worst, e);
-      over += e > 0.10;
+      worst_dlib_truth = std::max(worst_dlib_truth,
+                                  landmarks::NormalizedMeanError(d->shape_in_image, truth));
     }
-    std::printf("person %d surprise, --init auto vs dlib per frame: %d frames, mean %.2f%%, worst "
-                "%.2f%%, %d over 10%%\n",
-                person_id, compared, 100 * sum / std::max(1, compared), 100 * worst, over);
+    std::printf("person %d surprise, --init auto: %d frames; vs the truth worst %.2f%% (dlib per "
+                "frame's %.2f%%), %d over 10%%; vs dlib per frame mean %.2f%%, worst %.2f%%\n",
+                person_id, tracked, 100 * worst_truth, 100 * worst_dlib_truth, over_truth,
+                100 * sum / std::max(1, compared), 100 * worst);
+    EXPECT_EQ(tracked, gen.num_frames()) << "person " << person_id;
     EXPECT_GT(compared, 140);
-    EXPECT_EQ(over, 0) << "person " << person_id;
+    EXPECT_EQ(over_truth, 0) << "person " << person_id;
     EXPECT_LT(sum / compared, 0.035) << "person " << person_id;
   }
 }

@@ -155,7 +155,7 @@ TEST(TrackPhoto, RealSkinWithBlinksAndTalkingFollowsTheKnownMotion) {
 // sessions 12-13: the eye corners and the nose tip, whose depth differs most from their
 // neighbours', are read off by the blocks and by dlib alike), but the given track stays well below
 // the auto one on every clip, and no frame is lost. Measured (session 13's eyeballs): given
-// 1.06-1.68 % a clip (mean 1.31 %, worst frame 4.03 %), auto 2.02-3.75 % (2.88 %).
+// 1.01-1.66 % a clip (mean 1.30 %, worst frame 4.15 %), auto 2.04-3.69 % (2.87 %).
 TEST(TrackPhoto, RealSkinTurningStaysNearerTheTruthThanDlibsFeatures) {
   EXPCAP_REQUIRE_SHARED_DATA("videos/lp_d9.mp4");
   FaceLandmarkDetector detector;
