@@ -7,6 +7,7 @@
 #include <functional>
 #include <limits>
 #include <numbers>
+#include <utility>
 #include <vector>
 
 #include <Eigen/LU>
@@ -396,15 +397,20 @@ double YawOf(const ClipGenerator::Model& m, int k) {
   return m.options.yaw_deg > 0 ? YawAt(m, k / m.options.fps) : 0.0;
 }
 
+// The outer and inner corner of the eye `part` (expcap59 indices).
+std::pair<int, int> EyeCorners(Part part) {
+  return part == Part::kEyeLeft
+             ? std::pair{landmarks::kOuterEyeCornerLeft, landmarks::kInnerEyeCornerLeft}
+             : std::pair{landmarks::kOuterEyeCornerRight, landmarks::kInnerEyeCornerRight};
+}
+
 // Depth (IOD units, as DepthIod) of the visible eyeball surface of `part` at face-frame x
 // (neutral face): the lids' depth over the middle of the eye, falling to each corner's depth at
 // the corner as (|u|^4, u = -1 .. 1 between the corners) and that depth beyond it: flat where the
 // iris shows, curved back where the eyeball meets the canthus.
 double EyeballDepthIod(const ClipGenerator::Model& m, Part part, double x_face) {
   const Shape& n = m.person.neutral_in_face;
-  const bool left = part == Part::kEyeLeft;
-  const int outer = left ? landmarks::kOuterEyeCornerLeft : landmarks::kOuterEyeCornerRight;
-  const int inner = left ? landmarks::kInnerEyeCornerLeft : landmarks::kInnerEyeCornerRight;
+  const auto [outer, inner] = EyeCorners(part);
   const double xo = n[outer].x(), xi = n[inner].x();
   const double u = std::clamp((x_face - 0.5 * (xo + xi)) / (0.5 * (xi - xo)), -1.0, 1.0);
   const double corner = u < 0 ? DepthIod(outer) : DepthIod(inner);
@@ -424,10 +430,8 @@ LayerFn TurnedEyeballLayer(const ClipGenerator::Model& m, Part part, const Affin
   const Shape& n = m.person.neutral_in_face;
   const double iod = n.InterOcularDistance();
   const double c = std::cos(yaw), s = std::sin(yaw);
-  const bool left = part == Part::kEyeLeft;
-  const double xo = n[left ? landmarks::kOuterEyeCornerLeft : landmarks::kOuterEyeCornerRight].x();
-  const double xi = n[left ? landmarks::kInnerEyeCornerLeft : landmarks::kInnerEyeCornerRight].x();
-  const double lo = std::min(xo, xi), hi = std::max(xo, xi);
+  const auto [outer, inner] = EyeCorners(part);
+  const double lo = std::min(n[outer].x(), n[inner].x()), hi = std::max(n[outer].x(), n[inner].x());
   // Depth buffer over the turned columns around the corners' turned positions, a 500th of the
   // eye's width a cell (face-frame units).
   const double h = std::max(hi - lo, 1e-6) / 500.0;
